@@ -1,0 +1,3 @@
+from v2gctl.cli import main
+
+main()

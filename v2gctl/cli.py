@@ -1,0 +1,62 @@
+"""The ``v2gctl`` command line: parses options and calls the library, nothing more.
+
+Heavy modules (OpenDSS, pandas, torch, stable-baselines3) are imported inside the commands,
+so ``v2gctl --help`` and shell completion start instantly. Data goes to stdout; progress and
+decoration to stderr. Errors are one line on stderr with a documented exit code
+(see :mod:`v2gctl.errors`); ``--debug`` shows the traceback instead.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+import click
+
+from v2gctl import __version__
+from v2gctl.errors import V2GError
+
+
+class V2GGroup(click.Group):
+    """A click group that turns :class:`V2GError` into a one-line message and an exit code."""
+
+    def invoke(self, ctx: click.Context) -> Any:
+        debug = "--debug" in sys.argv[1:]
+        try:
+            return super().invoke(ctx)
+        except V2GError as exc:
+            if debug:
+                raise
+            click.echo(f"v2gctl: error: {exc}", err=True)
+            ctx.exit(exc.exit_code)
+        except KeyboardInterrupt:
+            if debug:
+                raise
+            click.echo("v2gctl: interrupted", err=True)
+            ctx.exit(130)
+
+
+@click.group(cls=V2GGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="v2gctl")
+def main() -> None:
+    """V2G voltage regulation on OpenDSS feeders: simulate, compare, train, report."""
+
+
+#: Command modules in ``v2gctl.commands``, each defining a click command of the same name.
+#: They are imported at start-up but import nothing heavy until they run.
+COMMANDS = ("simulate", "controllers")
+
+
+def _register() -> None:
+    import importlib
+
+    for name in COMMANDS:
+        module = importlib.import_module(f"v2gctl.commands.{name}")
+        main.add_command(getattr(module, name))
+
+
+_register()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,120 @@
+"""Options shared by several commands, so that each is spelled and documented once."""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from typing import Any
+
+import click
+
+from v2gctl.errors import ConfigError
+
+FORMATS = ("table", "json", "csv")
+
+
+def parse_options(pairs: tuple[str, ...]) -> dict[str, str]:
+    options: dict[str, str] = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"--option {pair!r} is not KEY=VALUE")
+        options[key.strip()] = value.strip()
+    return options
+
+
+def scenario_options(func: Callable[..., Any]) -> Callable[..., Any]:
+    """The options that define a scenario, shared by simulate, compare and sweep."""
+    options = [
+        click.option(
+            "--profile",
+            default="mild",
+            show_default=True,
+            help="Day profile: a shipped name (mild, aggressive) or a CSV path.",
+        ),
+        click.option(
+            "--hubs",
+            default="890",
+            show_default=True,
+            help="Comma-separated hub buses, e.g. 890,844,832,830,860.",
+        ),
+        click.option(
+            "--feeder",
+            default="ieee34",
+            show_default=True,
+            help="Shipped feeder (ieee34, ieee34mod2) or an OpenDSS master file path.",
+        ),
+        click.option(
+            "--p-max", type=float, default=500.0, show_default=True, help="Hub rating, kW."
+        ),
+        click.option(
+            "--q-max", type=float, default=400.0, show_default=True, help="Hub rating, kvar."
+        ),
+        click.option(
+            "--hub-vminpu",
+            type=float,
+            default=0.9,
+            show_default=True,
+            help="Below this bus voltage (pu) OpenDSS models a hub as a constant impedance.",
+        ),
+        click.option(
+            "--regulators/--no-regulators",
+            default=False,
+            show_default=True,
+            help="Keep the feeder's voltage regulators active (the paper holds taps at neutral).",
+        ),
+        click.option(
+            "--ev-constraints/--no-ev-constraints",
+            default=True,
+            show_default=True,
+            help="Limit hubs by their EV fleet (SOC, SOH, availability) or by rating only.",
+        ),
+        click.option(
+            "--fleet",
+            default="default",
+            show_default=True,
+            help="Fleet file: a shipped name or a TOML path.",
+        ),
+        click.option("--seed", type=int, default=0, show_default=True, help="Random seed."),
+    ]
+    for option in reversed(options):
+        func = option(func)
+    return func
+
+
+def build_scenario(kw: dict[str, Any]) -> Any:
+    from v2gctl.hubs import parse_hub_buses
+    from v2gctl.simulation import Scenario
+
+    return Scenario(
+        feeder=kw.pop("feeder"),
+        profile=kw.pop("profile"),
+        hubs=parse_hub_buses(kw.pop("hubs")),
+        p_max_kw=kw.pop("p_max"),
+        q_max_kvar=kw.pop("q_max"),
+        hub_vminpu=kw.pop("hub_vminpu"),
+        regulators=kw.pop("regulators"),
+        ev_constraints=kw.pop("ev_constraints"),
+        fleet=kw.pop("fleet"),
+        seed=kw.pop("seed"),
+    )
+
+
+def common_options(func: Callable[..., Any]) -> Callable[..., Any]:
+    """--format, --debug: shared by every command that prints results."""
+
+    @click.option(
+        "--format",
+        "fmt",
+        type=click.Choice(FORMATS),
+        default="table",
+        show_default=True,
+        help="table for people; json or csv for scripts (to stdout).",
+    )
+    @click.option("--debug", is_flag=True, help="Show the Python traceback on errors.")
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        kwargs.pop("debug", None)
+        return func(*args, **kwargs)
+
+    return wrapper

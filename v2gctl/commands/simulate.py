@@ -1,0 +1,67 @@
+"""`v2gctl simulate`: one 24-hour day with one controller."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import click
+
+from v2gctl.cli_options import build_scenario, common_options, parse_options, scenario_options
+
+
+@click.command()
+@scenario_options
+@click.option(
+    "--controller",
+    default="none",
+    show_default=True,
+    help="Registered controller name (see `v2gctl controllers`) or package.module:Class.",
+)
+@click.option(
+    "--option",
+    "controller_options",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="Controller option, repeatable (e.g. --option curve=ieee1547-b).",
+)
+@click.option("--output", type=click.Path(), help="Output folder (default v2gctl-runs/...).")
+@click.option("--force", is_flag=True, help="Overwrite a non-empty --output folder.")
+@common_options
+def simulate(
+    controller: str,
+    controller_options: tuple[str, ...],
+    output: str | None,
+    force: bool,
+    fmt: str,
+    **kw: Any,
+) -> None:
+    """Simulate one 24-hour day and write the hourly results."""
+    from v2gctl import tables
+    from v2gctl.outputs import DEFAULT_ROOT, prepare_output_dir, slug
+    from v2gctl.run_files import write_day
+    from v2gctl.simulation import DaySimulator
+
+    scenario = build_scenario(kw)
+    options = parse_options(controller_options)
+    sim = DaySimulator(scenario)
+    ctrl = sim.make_controller(controller, options)
+    default = (
+        DEFAULT_ROOT
+        / "simulate"
+        / slug(
+            controller,
+            scenario.profile.split("/")[-1],
+            "-".join(scenario.hubs),
+            "ev" if scenario.ev_constraints else "noev",
+        )
+    )
+    folder = prepare_output_dir(output, default, force=force)
+    result = sim.run(ctrl, name=controller)
+    write_day(result, folder)
+    if fmt == "json":
+        click.echo(json.dumps(tables.day_json(result, folder), sort_keys=True))
+    elif fmt == "csv":
+        click.echo(result.hourly.to_csv(index=False, float_format="%.6g"), nl=False)
+    else:
+        tables.print_day(result, folder)

@@ -1,0 +1,126 @@
+"""The controller protocol: what a v2gctl controller is given and what it must return.
+
+A third party writes a controller by subclassing :class:`Controller` (or matching its shape),
+and registering the class under the entry-point group ``v2gctl.controllers``::
+
+    [project.entry-points."v2gctl.controllers"]
+    mine = "my_package.module:MyController"
+
+Life cycle, for every simulated day:
+
+1. ``MyController(context, **options)`` - once per scenario. ``context`` is a
+   :class:`ControllerContext` (hubs and ratings, node names, feeder, profile, seed);
+   ``options`` are the ``--option KEY=VALUE`` strings from the command line.
+2. ``reset(seed)`` - before each day (or episode), with the scenario's seed.
+3. ``act(observation)`` - once per control step (an hour) inside the V2G window, with an
+   :class:`Observation`. It returns an array of shape ``(n_hubs, 2)``: per hub the normalised
+   requests ``a_P, a_Q`` in [-1, 1] (the paper's action space). The hub requests
+   ``P_req = a_P * p_max_kw`` and ``Q_req = a_Q * q_max_kvar``; positive means into the grid
+   (discharging EVs, injecting vars). Values outside [-1, 1] are clipped.
+
+A controller with ``closed_loop = True`` (a local droop, say) is called again within the hour
+on the voltages that its last request produced, until its requests settle: the simulator
+iterates ``a <- a + damping * (act(obs(a)) - a)`` until ``max |act(obs(a)) - a| < tolerance``.
+"""
+
+from __future__ import annotations
+
+import abc
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+
+from v2gctl.hubs import Hub
+from v2gctl.profiles import DayProfile
+
+
+@dataclass(frozen=True)
+class ControllerContext:
+    """What a controller knows about its scenario when it is built."""
+
+    hubs: tuple[Hub, ...]
+    #: Node names (``bus.phase``) in the order of :attr:`Observation.node_voltages_pu`.
+    node_names: tuple[str, ...]
+    #: For each hub, the positions of its bus's nodes in the voltage vector.
+    hub_node_indices: tuple[np.ndarray, ...]
+    #: Absolute path of the OpenDSS master file.
+    feeder: str
+    profile: DayProfile | None = None
+    ev_constraints: bool = False
+    seed: int = 0
+    #: Length of a control step in hours.
+    dt_h: float = 1.0
+    #: Anything else a built-in needs (e.g. a factory for a private feeder engine).
+    extras: Mapping[str, object] = field(default_factory=dict)
+
+    @property
+    def n_hubs(self) -> int:
+        return len(self.hubs)
+
+    @property
+    def hub_buses(self) -> tuple[str, ...]:
+        return tuple(h.bus for h in self.hubs)
+
+
+@dataclass(frozen=True)
+class FleetView:
+    """The fleet as a controller may see it, one entry per hub (EV constraints on)."""
+
+    plugged_in: np.ndarray
+    mean_soc: np.ndarray
+    #: Battery power the plugged-in EVs can discharge now, kW (battery side).
+    p_discharge_avail_kw: np.ndarray
+    #: Battery power the plugged-in EVs can absorb now, kW (battery side).
+    p_charge_avail_kw: np.ndarray
+
+
+@dataclass(frozen=True)
+class Observation:
+    """One control step's measurements."""
+
+    hour: int
+    load_multiplier: float
+    #: Every node's voltage magnitude in per unit, ordered as ``context.node_names``.
+    node_voltages_pu: np.ndarray
+    #: Each hub's bus voltage: the mean of its phases' per-unit magnitudes.
+    hub_voltages_pu: np.ndarray
+    fleet: FleetView | None = None
+    #: 0 for the first call in an hour, then 1, 2, ... for closed-loop re-evaluations.
+    iteration: int = 0
+
+
+class Controller(abc.ABC):
+    """Base class of every controller (built-in or plugin)."""
+
+    #: Re-evaluate within each hour until the requests settle (see the module docstring).
+    closed_loop: ClassVar[bool] = False
+    #: Step size of the closed-loop iteration, in (0, 1].
+    damping: float = 0.5
+    #: Convergence tolerance of the closed-loop iteration on the normalised requests.
+    tolerance: float = 1e-4
+    #: One line shown by ``v2gctl controllers``.
+    description: ClassVar[str] = ""
+
+    def __init__(self, context: ControllerContext, **options: str) -> None:
+        self.context = context
+        if options:
+            raise_unknown_options(type(self).__name__, options, ())
+
+    def reset(self, seed: int | None = None) -> None:  # noqa: B027 - optional hook
+        """Start a new day or episode."""
+
+    @abc.abstractmethod
+    def act(self, observation: Observation) -> np.ndarray:
+        """Normalised requests, shape ``(n_hubs, 2)``: columns a_P and a_Q in [-1, 1]."""
+
+
+def raise_unknown_options(owner: str, options: Mapping[str, str], valid: tuple[str, ...]) -> None:
+    """Reject controller options that the controller does not take."""
+    from v2gctl.errors import ConfigError
+
+    unknown = sorted(set(options) - set(valid))
+    if unknown:
+        allowed = ", ".join(valid) if valid else "none"
+        raise ConfigError(f"{owner} has no option {unknown[0]!r}; valid options: {allowed}")

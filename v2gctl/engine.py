@@ -1,0 +1,246 @@
+"""The OpenDSS feeder engine: the only module of v2gctl that imports opendssdirect.
+
+One :class:`FeederEngine` owns one OpenDSS context (``dss.NewContext()``), so several engines
+live side by side in one process and never share state. It compiles the master file once,
+without changing the working directory, adds the V2G hubs as three-phase generators, and in the
+hot path sets the load multiplier and hub setpoints through the direct API, solves, checks
+convergence after every solve, and recovers (recompile, then ramp the setpoints up from zero)
+before it gives up with a :class:`~v2gctl.errors.SolveError`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from v2gctl.errors import ConfigError, SolveError
+
+#: Steps of the setpoint ramp used to recover a diverged solve (fractions of the target).
+RECOVERY_RAMP = (0.1, 0.25, 0.5, 0.75, 1.0)
+
+
+@dataclass(frozen=True)
+class HubModel:
+    """How OpenDSS models a hub's generator.
+
+    ``model=1`` is constant P and Q. Below ``vminpu`` (and above ``vmaxpu``) OpenDSS turns the
+    generator into a constant impedance, so at a deeply sagging bus it delivers less than its
+    setpoint. OpenDSS's default ``vminpu=0.9`` reproduces the paper's single-hub rows (see
+    ``docs/reproduction.md``); ``vminpu=0.5`` keeps the hub at its setpoint down to 0.5 pu.
+    """
+
+    vminpu: float = 0.9
+    vmaxpu: float = 1.1
+    model: int = 1
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.vminpu < 1.0:
+            raise ConfigError(f"hub vminpu {self.vminpu} is outside the valid range (0, 1)")
+        if not 1.0 < self.vmaxpu <= 2.0:
+            raise ConfigError(f"hub vmaxpu {self.vmaxpu} is outside the valid range (1, 2]")
+        if self.model not in (1, 2, 3, 4, 5, 6, 7):
+            raise ConfigError(f"hub generator model {self.model} is not one of 1..7")
+
+
+class FeederEngine:
+    """A compiled OpenDSS circuit with optional V2G hub generators.
+
+    Args:
+        master: path to the OpenDSS master file.
+        regulators: keep the RegControls active; the paper's setup (default) holds every tap
+            at neutral with ``controlmode=static`` and each RegControl disabled.
+        max_iterations: power-flow iteration limit (OpenDSS's default of 15 is too low at
+            high load multipliers).
+    """
+
+    def __init__(
+        self, master: str | Path, *, regulators: bool = False, max_iterations: int = 100
+    ) -> None:
+        self.master = Path(master).resolve()
+        self.regulators = regulators
+        self.max_iterations = max_iterations
+        self._hub_buses: tuple[str, ...] = ()
+        self._hub_model = HubModel()
+        self._load_mult = 1.0
+        self._setpoints = np.zeros((0, 2))
+        self._last_v: np.ndarray | None = None
+        self._build()
+        self.node_names: tuple[str, ...] = tuple(self._dss.Circuit.AllNodeNames())
+        self.bus_names: tuple[str, ...] = tuple(self._dss.Circuit.AllBusNames())
+        self._node_index = {name: i for i, name in enumerate(self.node_names)}
+
+    # -- construction -------------------------------------------------------------------------
+    def _build(self) -> None:
+        """(Re)compile the circuit into a fresh context and re-create the hubs."""
+        import opendssdirect
+
+        self._dss = opendssdirect.NewContext()
+        self._dss.Basic.AllowChangeDir(False)
+        self._command(f'compile "{self.master}"', what=f"compile {self.master}")
+        if self._dss.Circuit.NumNodes() == 0:
+            raise ConfigError(f"feeder {self.master} compiled to an empty circuit")
+        if not self.regulators:
+            for name in self._dss.RegControls.AllNames() or []:
+                if name and name.lower() != "none":
+                    self._command(f"RegControl.{name}.enabled=no")
+            self._command("set controlmode=static")
+        self._dss.Solution.MaxIterations(self.max_iterations)
+        model = self._hub_model
+        for bus in self._hub_buses:
+            kv = self.bus_kv_ll(bus)
+            self._command(
+                f"New Generator.{self._gen_name(bus)} bus1={bus} phases=3 kV={kv:.6g} "
+                f"kW=0 kvar=0 model={model.model} vminpu={model.vminpu} vmaxpu={model.vmaxpu}"
+            )
+        self._gen_idx = {}
+        names = [n.lower() for n in (self._dss.Generators.AllNames() or [])]
+        for bus in self._hub_buses:
+            self._gen_idx[bus] = names.index(self._gen_name(bus).lower()) + 1
+        self._dss.Solution.LoadMult(self._load_mult)
+        self._last_v = None
+
+    def _command(self, text: str, *, what: str | None = None) -> None:
+        try:
+            self._dss.Text.Command(text)
+        except Exception as exc:  # OpenDSS raises its own DSSException type
+            raise ConfigError(f"OpenDSS rejected {what or text!r}: {exc}") from None
+
+    @staticmethod
+    def _gen_name(bus: str) -> str:
+        return "v2ghub_" + bus.replace(".", "_")
+
+    # -- circuit facts ------------------------------------------------------------------------
+    def bus_nodes(self, bus: str) -> tuple[int, ...]:
+        """Phase numbers present at a bus (e.g. ``(1, 2, 3)``)."""
+        if self._dss.Circuit.SetActiveBus(bus) < 0 or bus.lower() not in self.bus_names:
+            raise ConfigError(f"bus {bus!r} is not in feeder {self.master.name}")
+        return tuple(int(n) for n in self._dss.Bus.Nodes())
+
+    def bus_kv_ll(self, bus: str) -> float:
+        """Line-to-line base voltage of a bus in kV, read from the circuit."""
+        self.bus_nodes(bus)
+        kv = float(self._dss.Bus.kVBase()) * np.sqrt(3.0)
+        if kv <= 0:
+            raise ConfigError(f"bus {bus!r} has no voltage base in feeder {self.master.name}")
+        return kv
+
+    def node_indices(self, bus: str) -> np.ndarray:
+        """Positions of a bus's nodes in the voltage vector returned by :meth:`solve`."""
+        return np.array(
+            [self._node_index[f"{bus.lower()}.{n}"] for n in self.bus_nodes(bus)], dtype=int
+        )
+
+    def three_phase_buses(self) -> tuple[str, ...]:
+        """Buses with phases 1, 2 and 3: where a three-phase hub can connect."""
+        return tuple(b for b in self.bus_names if set(self.bus_nodes(b)) >= {1, 2, 3})
+
+    # -- hubs ---------------------------------------------------------------------------------
+    def add_hubs(self, buses: Sequence[str], model: HubModel | None = None) -> None:
+        """Add one three-phase constant-PQ generator per bus (idle until given setpoints)."""
+        self._hub_buses = tuple(b.lower() for b in buses)
+        self._hub_model = model or HubModel()
+        self._setpoints = np.zeros((len(self._hub_buses), 2))
+        self._build()
+
+    @property
+    def hub_buses(self) -> tuple[str, ...]:
+        return self._hub_buses
+
+    @property
+    def load_multiplier(self) -> float:
+        return self._load_mult
+
+    def set_load_multiplier(self, value: float) -> None:
+        """Scale every load's P and Q (the paper's λ)."""
+        if float(value) != self._load_mult:
+            self._last_v = None
+        self._load_mult = float(value)
+        self._dss.Solution.LoadMult(self._load_mult)
+
+    def set_hub_setpoints(self, p_kw: Sequence[float], q_kvar: Sequence[float]) -> None:
+        """Active (kW) and reactive (kvar) setpoint of every hub; positive = into the grid."""
+        p = np.asarray(p_kw, dtype=float)
+        q = np.asarray(q_kvar, dtype=float)
+        if p.shape != (len(self._hub_buses),) or q.shape != p.shape:
+            raise ValueError(f"expected {len(self._hub_buses)} setpoints, got {p.shape}")
+        new = np.column_stack([p, q])
+        if not np.array_equal(new, self._setpoints):
+            self._last_v = None
+        self._setpoints = new
+        self._apply(new)
+
+    def _apply(self, setpoints: np.ndarray) -> None:
+        gens = self._dss.Generators
+        for bus, (p, q) in zip(self._hub_buses, setpoints, strict=True):
+            gens.Idx(self._gen_idx[bus])
+            gens.kW(float(p))
+            gens.kvar(float(q))
+
+    def hub_output(self) -> np.ndarray:
+        """What each hub really delivers after the last solve: rows of (kW, kvar) into the grid."""
+        out = np.zeros((len(self._hub_buses), 2))
+        for i, bus in enumerate(self._hub_buses):
+            self._dss.Circuit.SetActiveElement(f"Generator.{self._gen_name(bus)}")
+            powers = self._dss.CktElement.Powers()
+            out[i, 0] = -sum(powers[0:6:2])
+            out[i, 1] = -sum(powers[1:6:2])
+        return out
+
+    # -- solving ------------------------------------------------------------------------------
+    def _try_solve(self) -> bool:
+        try:
+            self._dss.Solution.Solve()
+        except Exception:  # control-loop overflow (#485) is the one failure that raises
+            return False
+        return bool(self._dss.Solution.Converged())
+
+    def _voltages(self) -> np.ndarray:
+        v = np.asarray(self._dss.Circuit.AllBusMagPu(), dtype=float)
+        if not np.all(np.isfinite(v)):
+            return np.array([])
+        return v
+
+    def solve(self) -> np.ndarray:
+        """Solve the power flow and return every node's voltage magnitude in per unit.
+
+        The order is :attr:`node_names`. Nothing changed since the last solve: the last
+        voltages are returned without solving again. A failed solve is retried by recompiling the
+        circuit and ramping the hub setpoints up from zero at the same load multiplier;
+        if that fails too a :class:`SolveError` names the load multiplier and setpoints.
+        """
+        if self._last_v is not None:
+            return self._last_v.copy()
+        if self._try_solve():
+            v = self._voltages()
+            if v.size:
+                self._last_v = v
+                return v.copy()
+        v = self._recover()
+        self._last_v = v
+        return v.copy()
+
+    def _recover(self) -> np.ndarray:
+        target = self._setpoints.copy()
+        self._build()
+        for fraction in (0.0, *RECOVERY_RAMP):
+            self._apply(target * fraction)
+            if not self._try_solve() or not self._voltages().size:
+                break
+        else:
+            self._setpoints = target
+            return self._voltages()
+        setpoints = ", ".join(
+            f"{bus}: {p:.1f} kW / {q:.1f} kvar"
+            for bus, (p, q) in zip(self._hub_buses, target, strict=True)
+        )
+        # Leave the engine usable: a fresh circuit with idle hubs.
+        self._build()
+        self._setpoints = np.zeros_like(target)
+        raise SolveError(
+            f"power flow did not converge at load multiplier {self._load_mult:g}"
+            + (f" with hub setpoints {setpoints}" if setpoints else "")
+            + f" (after recompiling and ramping; max_iterations={self.max_iterations})"
+        )

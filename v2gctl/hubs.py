@@ -1,0 +1,68 @@
+"""V2G hubs: where they connect and what they are rated for."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from v2gctl.errors import ConfigError
+
+DEFAULT_P_MAX_KW = 500.0
+DEFAULT_Q_MAX_KVAR = 400.0
+PAPER_SINGLE_HUB = ("890",)
+PAPER_FIVE_HUBS = ("890", "844", "832", "830", "860")
+_BUS_NAME = re.compile(r"^[A-Za-z0-9_\-]+$")
+
+
+@dataclass(frozen=True)
+class Hub:
+    """One charging hub: a three-phase generator at ``bus`` with P and Q limits.
+
+    ``p_max_kw`` bounds |P| (discharge into and charge from the grid), ``q_max_kvar`` bounds
+    |Q| (injection and absorption). The paper's hubs are 500 kW / 400 kvar.
+    """
+
+    bus: str
+    p_max_kw: float = DEFAULT_P_MAX_KW
+    q_max_kvar: float = DEFAULT_Q_MAX_KVAR
+
+    def __post_init__(self) -> None:
+        for field, value in (("p_max_kw", self.p_max_kw), ("q_max_kvar", self.q_max_kvar)):
+            if not (value > 0 and value < 1e6):
+                raise ConfigError(f"hub {self.bus}: {field} {value} must be in (0, 1e6)")
+
+
+def parse_hub_buses(text: str | Sequence[str]) -> tuple[str, ...]:
+    """Split ``"890,844"`` into bus names; reject empty, malformed and duplicated entries."""
+    items = text.split(",") if isinstance(text, str) else list(text)
+    buses = tuple(item.strip().lower() for item in items)
+    if not buses or any(not b for b in buses):
+        raise ConfigError(f"hub list {text!r} has an empty entry; use e.g. 890,844,832")
+    for bus in buses:
+        if not _BUS_NAME.match(bus):
+            raise ConfigError(f"hub bus {bus!r} is not a bus name (letters, digits, _ or -)")
+    seen: set[str] = set()
+    for bus in buses:
+        if bus in seen:
+            raise ConfigError(f"hub bus {bus!r} is listed twice in {text!r}; list each bus once")
+        seen.add(bus)
+    return buses
+
+
+def make_hubs(
+    buses: Sequence[str],
+    valid_buses: Sequence[str],
+    *,
+    p_max_kw: float = DEFAULT_P_MAX_KW,
+    q_max_kvar: float = DEFAULT_Q_MAX_KVAR,
+) -> tuple[Hub, ...]:
+    """Hubs at ``buses``, each checked against the feeder's three-phase buses."""
+    valid = set(valid_buses)
+    for bus in buses:
+        if bus not in valid:
+            raise ConfigError(
+                f"hub bus {bus!r} is not a three-phase bus of this feeder; valid buses: "
+                + ", ".join(sorted(valid))
+            )
+    return tuple(Hub(bus, p_max_kw, q_max_kvar) for bus in buses)

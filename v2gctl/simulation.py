@@ -1,0 +1,259 @@
+"""The simulated day: profile -> solve -> controller -> supply -> solve -> record.
+
+Data flows one way through each hour::
+
+    set λ, hubs idle -> solve -> observation -> controller.act -> requests (kW, kvar)
+      -> supply.limit -> feasible setpoints -> solve -> record the hour -> supply.commit
+
+A closed-loop controller (a local droop) is re-evaluated on the voltages its last request
+produced until its requests settle (damped fixed point with a tolerance).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from v2gctl.controllers.base import Controller, ControllerContext, Observation
+from v2gctl.engine import FeederEngine, HubModel
+from v2gctl.errors import ConfigError, SolveError
+from v2gctl.hubs import DEFAULT_P_MAX_KW, DEFAULT_Q_MAX_KVAR, Hub, make_hubs, parse_hub_buses
+from v2gctl.metrics import day_summary, hourly_metrics
+from v2gctl.profiles import DayProfile, load_profile
+from v2gctl.resources import resolve_feeder
+from v2gctl.supply import HubSupply, RatedSupply
+
+#: Closed-loop iteration limit per hour (a safety net; convergence is by tolerance).
+MAX_INNER_ITERATIONS = 500
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything that defines a simulated day except the controller."""
+
+    feeder: str = "ieee34"
+    profile: str = "mild"
+    hubs: tuple[str, ...] = ("890",)
+    p_max_kw: float = DEFAULT_P_MAX_KW
+    q_max_kvar: float = DEFAULT_Q_MAX_KVAR
+    hub_vminpu: float = HubModel.vminpu
+    regulators: bool = False
+    ev_constraints: bool = True
+    fleet: str = "default"
+    seed: int = 0
+    load_scale: float = 1.0
+
+    def as_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["hubs"] = list(self.hubs)
+        return d
+
+
+@dataclass
+class DayResult:
+    """One simulated day: tidy hourly rows, the node voltage matrix and the summary."""
+
+    scenario: Scenario
+    controller: str
+    #: One row per hour and hub.
+    hourly: pd.DataFrame
+    #: Hours x nodes, per-unit voltage magnitudes after the control action.
+    voltages: pd.DataFrame
+    summary: dict[str, Any]
+    meta: dict[str, Any] = field(default_factory=dict)
+
+
+class DaySimulator:
+    """Builds the feeder, hubs and profile once and simulates days with any controller."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.feeder_path = resolve_feeder(scenario.feeder)
+        profile = load_profile(scenario.profile)
+        if scenario.load_scale != 1.0:
+            if not 0 < scenario.load_scale <= 10:
+                raise ConfigError(f"load scale {scenario.load_scale} must be in (0, 10]")
+            profile = profile.scaled(scenario.load_scale)
+        self.profile: DayProfile = profile
+        self.engine = FeederEngine(self.feeder_path, regulators=scenario.regulators)
+        buses = parse_hub_buses(scenario.hubs)
+        self.hubs: tuple[Hub, ...] = make_hubs(
+            buses,
+            self.engine.three_phase_buses(),
+            p_max_kw=scenario.p_max_kw,
+            q_max_kvar=scenario.q_max_kvar,
+        )
+        self.engine.add_hubs(buses, HubModel(vminpu=scenario.hub_vminpu))
+        self.hub_nodes = tuple(self.engine.node_indices(b) for b in buses)
+        self.p_max = np.array([h.p_max_kw for h in self.hubs])
+        self.q_max = np.array([h.q_max_kvar for h in self.hubs])
+        self.supply: HubSupply = self._make_supply()
+
+    def _make_supply(self) -> HubSupply:
+        if not self.scenario.ev_constraints:
+            return RatedSupply(self.hubs)
+        from v2gctl.fleet import make_fleet_supply
+
+        return make_fleet_supply(self.scenario.fleet, self.hubs, seed=self.scenario.seed)
+
+    def context(self, extras: Mapping[str, object] | None = None) -> ControllerContext:
+        """The :class:`ControllerContext` for this scenario."""
+        return ControllerContext(
+            hubs=self.hubs,
+            node_names=self.engine.node_names,
+            hub_node_indices=self.hub_nodes,
+            feeder=str(self.feeder_path),
+            profile=self.profile,
+            ev_constraints=self.scenario.ev_constraints,
+            seed=self.scenario.seed,
+            extras=dict(extras or {}),
+        )
+
+    def make_controller(self, name: str, options: Mapping[str, str] | None = None) -> Controller:
+        """Load a controller by registry name (or ``module:Class``) and build it."""
+        from v2gctl.controllers.registry import load
+
+        cls = load(name)
+        return cls(self.context(), **dict(options or {}))
+
+    def hub_voltages(self, v: np.ndarray) -> np.ndarray:
+        return np.array([v[idx].mean() for idx in self.hub_nodes])
+
+    def run(
+        self,
+        controller: Controller,
+        *,
+        name: str = "",
+        progress: Callable[[int], None] | None = None,
+    ) -> DayResult:
+        """Simulate the 24-hour day with ``controller`` (reset with the scenario's seed)."""
+        seed = self.scenario.seed
+        controller.reset(seed)
+        self.supply.reset(seed)
+        engine, profile, n_hubs = self.engine, self.profile, len(self.hubs)
+        zeros = np.zeros(n_hubs)
+        n_hours = len(profile.load_multiplier)
+        volts = np.zeros((n_hours, len(engine.node_names)))
+        columns: dict[str, list[Any]] = {}
+        for hour in range(n_hours):
+            lam = float(profile.load_multiplier[hour])
+            engine.set_load_multiplier(lam)
+            self.supply.start_hour(hour, float(profile.participation[hour]), 1.0)
+            try:
+                engine.set_hub_setpoints(zeros, zeros)
+                v = engine.solve()
+                action = np.zeros((n_hubs, 2))
+                dispatch = self.supply.limit(zeros, zeros)
+                iterations, converged = 0, True
+                if profile.v2g_active[hour]:
+                    v, action, dispatch, iterations, converged = self._control_hour(
+                        controller, hour, lam, v
+                    )
+            except SolveError as exc:
+                raise SolveError(f"hour {hour}: {exc}") from None
+            volts[hour] = v
+            grid = engine.hub_output()
+            hub_v = self.hub_voltages(v)
+            record = self.supply.commit(dispatch, 1.0)
+            rows = {
+                "hour": [hour] * n_hubs,
+                "load_multiplier": [lam] * n_hubs,
+                "participation": [float(profile.participation[hour])] * n_hubs,
+                "v2g_active": [bool(profile.v2g_active[hour])] * n_hubs,
+                "hub": list(range(n_hubs)),
+                "bus": [h.bus for h in self.hubs],
+                "a_p": action[:, 0],
+                "a_q": action[:, 1],
+                "p_req_kw": action[:, 0] * self.p_max,
+                "q_req_kvar": action[:, 1] * self.q_max,
+                "p_set_kw": dispatch.p_kw,
+                "q_set_kvar": dispatch.q_kvar,
+                "p_grid_kw": grid[:, 0],
+                "q_grid_kvar": grid[:, 1],
+                "hub_voltage_pu": hub_v,
+                "inner_iterations": [iterations] * n_hubs,
+                "inner_converged": [converged] * n_hubs,
+                **record,
+            }
+            for key, values in rows.items():
+                columns.setdefault(key, []).extend(list(values))
+            if progress:
+                progress(hour)
+        return self._result(controller, name, columns, volts)
+
+    def _control_hour(
+        self, controller: Controller, hour: int, lam: float, v_idle: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, Any, int, bool]:
+        """One control step; for closed-loop controllers, iterate to the fixed point."""
+        engine, n_hubs = self.engine, len(self.hubs)
+        v = v_idle
+        action = np.zeros((n_hubs, 2))
+        dispatch = None
+        closed = bool(getattr(controller, "closed_loop", False))
+        damping = float(getattr(controller, "damping", 0.5)) if closed else 1.0
+        tolerance = float(getattr(controller, "tolerance", 1e-4))
+        limit = MAX_INNER_ITERATIONS if closed else 1
+        for iteration in range(limit):
+            obs = Observation(
+                hour=hour,
+                load_multiplier=lam,
+                node_voltages_pu=v,
+                hub_voltages_pu=self.hub_voltages(v),
+                fleet=self.supply.view(),
+                iteration=iteration,
+            )
+            wanted = _checked_action(controller.act(obs), n_hubs)
+            step = wanted - action
+            if closed and iteration > 0 and np.max(np.abs(step)) < tolerance:
+                return v, action, dispatch, iteration, True
+            action = action + damping * step
+            dispatch = self.supply.limit(action[:, 0] * self.p_max, action[:, 1] * self.q_max)
+            engine.set_hub_setpoints(dispatch.p_kw, dispatch.q_kvar)
+            v = engine.solve()
+        return v, action, dispatch, limit, not closed
+
+    def _result(
+        self, controller: Controller, name: str, columns: dict[str, list[Any]], volts: np.ndarray
+    ) -> DayResult:
+        node_names = self.engine.node_names
+        hourly = pd.DataFrame(columns)
+        metrics = hourly_metrics(volts, node_names)
+        per_hour = pd.DataFrame({"hour": np.arange(len(volts)), **metrics})
+        hourly = hourly.merge(per_hour, on="hour", how="left")
+        voltages = pd.DataFrame(volts, columns=list(node_names))
+        voltages.index.name = "hour"
+        summary = day_summary(volts, node_names)
+        summary.update(self.supply.summary())
+        grid_p = hourly["p_grid_kw"].to_numpy()
+        summary["grid_energy_injected_kwh"] = round(float(np.clip(grid_p, 0, None).sum()), 6)
+        summary["grid_energy_absorbed_kwh"] = round(float(np.clip(-grid_p, 0, None).sum()), 6)
+        unsettled = sorted(set(hourly.loc[~hourly["inner_converged"], "hour"].tolist()))
+        summary["unsettled_hours"] = len(unsettled)
+        label = name or type(controller).__name__
+        return DayResult(self.scenario, label, hourly, voltages, summary)
+
+
+def _checked_action(action: object, n_hubs: int) -> np.ndarray:
+    """The controller's output as a clipped (n_hubs, 2) array, or a clear error."""
+    try:
+        a = np.asarray(action, dtype=float).reshape(n_hubs, 2)
+    except (TypeError, ValueError):
+        shape = getattr(np.asarray(action, dtype=object), "shape", "?")
+        raise ConfigError(
+            f"controller returned an action of shape {shape}; expected ({n_hubs}, 2)"
+        ) from None
+    if not np.all(np.isfinite(a)):
+        raise ConfigError(f"controller returned a non-finite action {a.tolist()}")
+    return np.clip(a, -1.0, 1.0)
+
+
+def simulate(
+    scenario: Scenario, controller: str = "none", options: Mapping[str, str] | None = None
+) -> DayResult:
+    """Convenience: one day of ``controller`` on ``scenario``."""
+    sim = DaySimulator(scenario)
+    return sim.run(sim.make_controller(controller, options), name=controller)

@@ -1,0 +1,83 @@
+"""What stands between a controller's request and the grid: the hub's power supply.
+
+A :class:`HubSupply` turns per-hub requests into feasible setpoints. :class:`RatedSupply`
+is the paper's "no EV" case: a hub delivers the request up to its rating. The EV fleet
+(``v2gctl.fleet``) implements the same interface with per-EV batteries behind each hub.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from v2gctl.controllers.base import FleetView
+from v2gctl.hubs import Hub
+
+
+@dataclass(frozen=True)
+class Dispatch:
+    """Feasible setpoints for one step, per hub; positive = into the grid."""
+
+    p_kw: np.ndarray
+    q_kvar: np.ndarray
+    #: The paper's scaling factor rho in [0, 1] (1 = the request is met).
+    rho: np.ndarray
+
+
+class HubSupply(Protocol):
+    """The interface the day simulation uses; see :class:`RatedSupply`."""
+
+    def reset(self, seed: int) -> None:
+        """Start a new day from the initial state drawn with ``seed``."""
+
+    def start_hour(self, hour: int, participation: float, dt_h: float) -> None:
+        """Plug in the EVs available this hour."""
+
+    def view(self) -> FleetView | None:
+        """What a controller may see of the supply (``None``: nothing to see)."""
+
+    def limit(self, p_req_kw: np.ndarray, q_req_kvar: np.ndarray) -> Dispatch:
+        """Feasible setpoints for a request; no state changes (called many times an hour)."""
+
+    def commit(self, dispatch: Dispatch, dt_h: float) -> dict[str, np.ndarray]:
+        """Apply a dispatch for ``dt_h`` hours; per-hub columns for the results."""
+
+    def summary(self) -> dict[str, float]:
+        """Day totals for the summary."""
+
+
+class RatedSupply:
+    """Hubs limited only by their ratings (no EV constraints)."""
+
+    def __init__(self, hubs: tuple[Hub, ...]) -> None:
+        self.p_max = np.array([h.p_max_kw for h in hubs])
+        self.q_max = np.array([h.q_max_kvar for h in hubs])
+        self._energy_out = 0.0
+        self._energy_in = 0.0
+
+    def reset(self, seed: int) -> None:
+        self._energy_out = self._energy_in = 0.0
+
+    def start_hour(self, hour: int, participation: float, dt_h: float) -> None:
+        return None
+
+    def view(self) -> FleetView | None:
+        return None
+
+    def limit(self, p_req_kw: np.ndarray, q_req_kvar: np.ndarray) -> Dispatch:
+        p = np.clip(p_req_kw, -self.p_max, self.p_max)
+        q = np.clip(q_req_kvar, -self.q_max, self.q_max)
+        return Dispatch(p, q, np.ones_like(p))
+
+    def commit(self, dispatch: Dispatch, dt_h: float) -> dict[str, np.ndarray]:
+        self._energy_out += float(np.clip(dispatch.p_kw, 0, None).sum() * dt_h)
+        self._energy_in += float(np.clip(-dispatch.p_kw, 0, None).sum() * dt_h)
+        return {"rho": dispatch.rho}
+
+    def summary(self) -> dict[str, float]:
+        return {
+            "energy_discharged_kwh": round(self._energy_out, 6),
+            "energy_charged_kwh": round(self._energy_in, 6),
+        }

@@ -70,6 +70,9 @@ def test_lookup_by_scenario_key() -> None:
     assert paper.paper_row(("890",), "mild", "none", True).violation_hours == 13
     assert paper.paper_row(PAPER_FIVE_HUBS, "mild", "droop", True) is None
     assert paper.paper_row(("890",), "mild", "mine", False) is None
+    assert paper.paper_row(PAPER_FIVE_HUBS, "mild", "droop-coord", False).row == "Droop (coord.)"
+    assert paper.paper_row(("890",), "mild", "sac", False).row == "RL (no EV)"
+    assert paper.paper_row(("890",), "mild", "droopy", False) is None
     assert paper.paper_row(("844",), "mild", "none", False) is None
 
 

@@ -120,15 +120,27 @@ TABLE_II = _table(
 PAPER_ROWS: tuple[PaperRow, ...] = TABLE_I + TABLE_II
 
 
+def paper_controller(name: str) -> str:
+    """The paper's controller a registered one stands for: ``none``, ``sac``, ``droop`` or ``""``.
+
+    Variants named ``droop-...`` or ``sac-...`` (``droop-coord``, say) are readings of the same
+    published row, so each is compared with it.
+    """
+    family = name.lower().split("-")[0]
+    return family if family in ("none", "sac", "droop") else ""
+
+
 def paper_row(
     hubs: tuple[str, ...] | list[str], profile: str, controller: str, ev_constraints: bool
 ) -> PaperRow | None:
     """The published row for this scenario key, or ``None`` where the paper has none."""
     hub_set = {str(h).lower() for h in hubs}
+    controller = paper_controller(controller)
     for row in PAPER_ROWS:
         if (
             {h.lower() for h in row.hubs} == hub_set
             and row.profile == profile.lower()
+            and controller
             and row.controller == controller
             and (row.ev_constraints is None or row.ev_constraints == bool(ev_constraints))
         ):

@@ -54,19 +54,30 @@ class FeederEngine:
             at neutral with ``controlmode=static`` and each RegControl disabled.
         max_iterations: power-flow iteration limit (OpenDSS's default of 15 is too low at
             high load multipliers).
+        tolerance: power-flow convergence tolerance in pu. OpenDSS's default 1e-4 leaves
+            answers that depend on the starting point by ~1e-5 pu; 1e-6 makes them agree to
+            ~1e-7 for a few more iterations.
     """
 
     def __init__(
-        self, master: str | Path, *, regulators: bool = False, max_iterations: int = 100
+        self,
+        master: str | Path,
+        *,
+        regulators: bool = False,
+        max_iterations: int = 100,
+        tolerance: float = 1e-6,
     ) -> None:
         self.master = Path(master).resolve()
         self.regulators = regulators
         self.max_iterations = max_iterations
+        self.tolerance = tolerance
         self._hub_buses: tuple[str, ...] = ()
         self._hub_model = HubModel()
         self._load_mult = 1.0
         self._setpoints = np.zeros((0, 2))
         self._last_v: np.ndarray | None = None
+        #: How many solves needed the recovery path (recompile and ramp) and succeeded.
+        self.recoveries = 0
         self._build()
         self.node_names: tuple[str, ...] = tuple(self._dss.Circuit.AllNodeNames())
         self.bus_names: tuple[str, ...] = tuple(self._dss.Circuit.AllBusNames())
@@ -88,6 +99,7 @@ class FeederEngine:
                     self._command(f"RegControl.{name}.enabled=no")
             self._command("set controlmode=static")
         self._dss.Solution.MaxIterations(self.max_iterations)
+        self._dss.Solution.Convergence(self.tolerance)
         model = self._hub_model
         for bus in self._hub_buses:
             kv = self.bus_kv_ll(bus)
@@ -145,6 +157,16 @@ class FeederEngine:
         self._setpoints = np.zeros((len(self._hub_buses), 2))
         self._build()
 
+    def recompile(self) -> None:
+        """Start afresh (hubs idle): later solves no longer depend on earlier ones' states.
+
+        OpenDSS warm-starts each solve from the last solution, so results differ in the last
+        bits with the history; a reinforcement-learning episode recompiles at reset so that the
+        same seed gives bit-identical episodes.
+        """
+        self._setpoints = np.zeros_like(self._setpoints)
+        self._build()
+
     @property
     def hub_buses(self) -> tuple[str, ...]:
         return self._hub_buses
@@ -162,13 +184,11 @@ class FeederEngine:
 
     def set_hub_setpoints(self, p_kw: Sequence[float], q_kvar: Sequence[float]) -> None:
         """Active (kW) and reactive (kvar) setpoint of every hub; positive = into the grid."""
-        p = np.asarray(p_kw, dtype=float)
-        q = np.asarray(q_kvar, dtype=float)
-        if p.shape != (len(self._hub_buses),) or q.shape != p.shape:
-            raise ValueError(f"expected {len(self._hub_buses)} setpoints, got {p.shape}")
-        new = np.column_stack([p, q])
-        if not np.array_equal(new, self._setpoints):
-            self._last_v = None
+        new = np.empty_like(self._setpoints)
+        new[:, 0], new[:, 1] = p_kw, q_kvar
+        if (new == self._setpoints).all():
+            return
+        self._last_v = None
         self._setpoints = new
         self._apply(new)
 
@@ -182,6 +202,8 @@ class FeederEngine:
     def hub_output(self) -> np.ndarray:
         """What each hub really delivers after the last solve: rows of (kW, kvar) into the grid."""
         out = np.zeros((len(self._hub_buses), 2))
+        if not self._setpoints.any():
+            return out  # idle generators inject exactly nothing
         for i, bus in enumerate(self._hub_buses):
             self._dss.Circuit.SetActiveElement(f"Generator.{self._gen_name(bus)}")
             powers = self._dss.CktElement.Powers()
@@ -231,6 +253,7 @@ class FeederEngine:
                 break
         else:
             self._setpoints = target
+            self.recoveries += 1
             return self._voltages()
         setpoints = ", ".join(
             f"{bus}: {p:.1f} kW / {q:.1f} kvar"

@@ -11,6 +11,7 @@ produced until its requests settle (damped fixed point with a tolerance).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -29,6 +30,8 @@ from v2gctl.supply import HubSupply, RatedSupply
 
 #: Closed-loop iteration limit per hour (a safety net; convergence is by tolerance).
 MAX_INNER_ITERATIONS = 500
+#: Floor of the closed-loop step size, which halves whenever the residual stops shrinking.
+MIN_DAMPING = 1 / 64
 
 
 @dataclass(frozen=True)
@@ -55,16 +58,33 @@ class Scenario:
 
 @dataclass
 class DayResult:
-    """One simulated day: tidy hourly rows, the node voltage matrix and the summary."""
+    """One simulated day: tidy hourly rows, the node voltage matrix and the summary.
+
+    The tables are built from plain arrays on first access, so that runs which only need the
+    summary (sweeps, training evaluation) do not pay for pandas.
+    """
 
     scenario: Scenario
     controller: str
-    #: One row per hour and hub.
-    hourly: pd.DataFrame
+    #: Column name -> one value per (hour, hub) row, hour-major.
+    columns: dict[str, np.ndarray]
     #: Hours x nodes, per-unit voltage magnitudes after the control action.
-    voltages: pd.DataFrame
+    voltage_matrix: np.ndarray
+    node_names: tuple[str, ...]
     summary: dict[str, Any]
     meta: dict[str, Any] = field(default_factory=dict)
+
+    @functools.cached_property
+    def hourly(self) -> pd.DataFrame:
+        """One row per hour and hub."""
+        return pd.DataFrame(self.columns)
+
+    @functools.cached_property
+    def voltages(self) -> pd.DataFrame:
+        """Hours x nodes (node names as columns), per-unit voltage magnitudes."""
+        frame = pd.DataFrame(self.voltage_matrix, columns=list(self.node_names))
+        frame.index.name = "hour"
+        return frame
 
 
 class DaySimulator:
@@ -89,6 +109,10 @@ class DaySimulator:
         )
         self.engine.add_hubs(buses, HubModel(vminpu=scenario.hub_vminpu))
         self.hub_nodes = tuple(self.engine.node_indices(b) for b in buses)
+        # Row h averages hub h's phases: hub voltages in one matrix product.
+        self._hub_mean = np.zeros((len(buses), len(self.engine.node_names)))
+        for h, idx in enumerate(self.hub_nodes):
+            self._hub_mean[h, idx] = 1.0 / len(idx)
         self.p_max = np.array([h.p_max_kw for h in self.hubs])
         self.q_max = np.array([h.q_max_kvar for h in self.hubs])
         self.supply: HubSupply = self._make_supply()
@@ -115,13 +139,12 @@ class DaySimulator:
 
     def make_controller(self, name: str, options: Mapping[str, str] | None = None) -> Controller:
         """Load a controller by registry name (or ``module:Class``) and build it."""
-        from v2gctl.controllers.registry import load
+        from v2gctl.controllers.registry import build
 
-        cls = load(name)
-        return cls(self.context(), **dict(options or {}))
+        return build(name, self.context(), options or {})
 
     def hub_voltages(self, v: np.ndarray) -> np.ndarray:
-        return np.array([v[idx].mean() for idx in self.hub_nodes])
+        return self._hub_mean @ v
 
     def run(
         self,
@@ -138,52 +161,41 @@ class DaySimulator:
         zeros = np.zeros(n_hubs)
         n_hours = len(profile.load_multiplier)
         volts = np.zeros((n_hours, len(engine.node_names)))
-        columns: dict[str, list[Any]] = {}
+        per_hub = {key: np.zeros((n_hours, n_hubs)) for key in _PER_HUB}
+        iterations = np.zeros(n_hours, dtype=int)
+        settled = np.ones(n_hours, dtype=bool)
+        records: dict[str, list[np.ndarray]] = {}
+        idle = self.supply.limit(zeros, zeros)
         for hour in range(n_hours):
             lam = float(profile.load_multiplier[hour])
             engine.set_load_multiplier(lam)
             self.supply.start_hour(hour, float(profile.participation[hour]), 1.0)
+            action, dispatch = np.zeros((n_hubs, 2)), idle
             try:
                 engine.set_hub_setpoints(zeros, zeros)
                 v = engine.solve()
-                action = np.zeros((n_hubs, 2))
-                dispatch = self.supply.limit(zeros, zeros)
-                iterations, converged = 0, True
                 if profile.v2g_active[hour]:
-                    v, action, dispatch, iterations, converged = self._control_hour(
+                    v, action, dispatch, iterations[hour], settled[hour] = self._control_hour(
                         controller, hour, lam, v
                     )
             except SolveError as exc:
                 raise SolveError(f"hour {hour}: {exc}") from None
             volts[hour] = v
             grid = engine.hub_output()
-            hub_v = self.hub_voltages(v)
-            record = self.supply.commit(dispatch, 1.0)
-            rows = {
-                "hour": [hour] * n_hubs,
-                "load_multiplier": [lam] * n_hubs,
-                "participation": [float(profile.participation[hour])] * n_hubs,
-                "v2g_active": [bool(profile.v2g_active[hour])] * n_hubs,
-                "hub": list(range(n_hubs)),
-                "bus": [h.bus for h in self.hubs],
-                "a_p": action[:, 0],
-                "a_q": action[:, 1],
-                "p_req_kw": action[:, 0] * self.p_max,
-                "q_req_kvar": action[:, 1] * self.q_max,
-                "p_set_kw": dispatch.p_kw,
-                "q_set_kvar": dispatch.q_kvar,
-                "p_grid_kw": grid[:, 0],
-                "q_grid_kvar": grid[:, 1],
-                "hub_voltage_pu": hub_v,
-                "inner_iterations": [iterations] * n_hubs,
-                "inner_converged": [converged] * n_hubs,
-                **record,
-            }
-            for key, values in rows.items():
-                columns.setdefault(key, []).extend(list(values))
+            row = per_hub
+            row["a_p"][hour], row["a_q"][hour] = action[:, 0], action[:, 1]
+            row["p_set_kw"][hour], row["q_set_kvar"][hour] = dispatch.p_kw, dispatch.q_kvar
+            row["p_grid_kw"][hour], row["q_grid_kvar"][hour] = grid[:, 0], grid[:, 1]
+            row["hub_voltage_pu"][hour] = self.hub_voltages(v)
+            for key, values in self.supply.commit(dispatch, 1.0).items():
+                records.setdefault(key, []).append(np.asarray(values))
             if progress:
                 progress(hour)
-        return self._result(controller, name, columns, volts)
+        per_hub["p_req_kw"] = per_hub["a_p"] * self.p_max
+        per_hub["q_req_kvar"] = per_hub["a_q"] * self.q_max
+        for key, values in records.items():
+            per_hub[key] = np.stack(values)
+        return self._result(controller, name, per_hub, iterations, settled, volts)
 
     def _control_hour(
         self, controller: Controller, hour: int, lam: float, v_idle: np.ndarray
@@ -197,6 +209,7 @@ class DaySimulator:
         damping = float(getattr(controller, "damping", 0.5)) if closed else 1.0
         tolerance = float(getattr(controller, "tolerance", 1e-4))
         limit = MAX_INNER_ITERATIONS if closed else 1
+        last_residual = np.inf
         for iteration in range(limit):
             obs = Observation(
                 hour=hour,
@@ -208,8 +221,13 @@ class DaySimulator:
             )
             wanted = _checked_action(controller.act(obs), n_hubs)
             step = wanted - action
-            if closed and iteration > 0 and np.max(np.abs(step)) < tolerance:
+            residual = float(np.max(np.abs(step)))
+            if closed and iteration > 0 and residual < tolerance:
                 return v, action, dispatch, iteration, True
+            if closed and residual >= last_residual:
+                # Oscillating (hubs coupled through the feeder): a smaller step is stable.
+                damping = max(damping / 2, MIN_DAMPING)
+            last_residual = residual
             action = action + damping * step
             dispatch = self.supply.limit(action[:, 0] * self.p_max, action[:, 1] * self.q_max)
             engine.set_hub_setpoints(dispatch.p_kw, dispatch.q_kvar)
@@ -217,24 +235,48 @@ class DaySimulator:
         return v, action, dispatch, limit, not closed
 
     def _result(
-        self, controller: Controller, name: str, columns: dict[str, list[Any]], volts: np.ndarray
+        self,
+        controller: Controller,
+        name: str,
+        per_hub: dict[str, np.ndarray],
+        iterations: np.ndarray,
+        settled: np.ndarray,
+        volts: np.ndarray,
     ) -> DayResult:
         node_names = self.engine.node_names
-        hourly = pd.DataFrame(columns)
-        metrics = hourly_metrics(volts, node_names)
-        per_hour = pd.DataFrame({"hour": np.arange(len(volts)), **metrics})
-        hourly = hourly.merge(per_hour, on="hour", how="left")
-        voltages = pd.DataFrame(volts, columns=list(node_names))
-        voltages.index.name = "hour"
+        profile, n_hubs = self.profile, len(self.hubs)
+        n_hours = len(volts)
+        per_hour = {
+            "hour": np.arange(n_hours),
+            "load_multiplier": profile.load_multiplier,
+            "participation": profile.participation,
+            "v2g_active": profile.v2g_active,
+        }
+        columns: dict[str, Any] = {k: np.repeat(v, n_hubs) for k, v in per_hour.items()}
+        columns["hub"] = np.tile(np.arange(n_hubs), n_hours)
+        columns["bus"] = np.tile(np.array([h.bus for h in self.hubs], dtype=object), n_hours)
+        for key in _COLUMN_ORDER:
+            if key in per_hub:
+                columns[key] = per_hub[key].reshape(-1)
+        for key, values in per_hub.items():
+            columns.setdefault(key, values.reshape(-1))
+        columns["inner_iterations"] = np.repeat(iterations, n_hubs)
+        columns["inner_converged"] = np.repeat(settled, n_hubs)
+        for key, values in hourly_metrics(volts, node_names).items():
+            columns[key] = np.repeat(values, n_hubs)
         summary = day_summary(volts, node_names)
         summary.update(self.supply.summary())
-        grid_p = hourly["p_grid_kw"].to_numpy()
+        grid_p = per_hub["p_grid_kw"]
         summary["grid_energy_injected_kwh"] = round(float(np.clip(grid_p, 0, None).sum()), 6)
         summary["grid_energy_absorbed_kwh"] = round(float(np.clip(-grid_p, 0, None).sum()), 6)
-        unsettled = sorted(set(hourly.loc[~hourly["inner_converged"], "hour"].tolist()))
-        summary["unsettled_hours"] = len(unsettled)
+        summary["unsettled_hours"] = int((~settled).sum())
         label = name or type(controller).__name__
-        return DayResult(self.scenario, label, hourly, voltages, summary)
+        return DayResult(self.scenario, label, columns, volts, node_names, summary)
+
+
+#: Per-hour, per-hub arrays the day loop fills, in the order of the hourly.csv columns.
+_PER_HUB = ("a_p", "a_q", "p_set_kw", "q_set_kvar", "p_grid_kw", "q_grid_kvar", "hub_voltage_pu")
+_COLUMN_ORDER = ("a_p", "a_q", "p_req_kw", "q_req_kvar", *_PER_HUB[2:])
 
 
 def _checked_action(action: object, n_hubs: int) -> np.ndarray:
@@ -246,9 +288,9 @@ def _checked_action(action: object, n_hubs: int) -> np.ndarray:
         raise ConfigError(
             f"controller returned an action of shape {shape}; expected ({n_hubs}, 2)"
         ) from None
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ConfigError(f"controller returned a non-finite action {a.tolist()}")
-    return np.clip(a, -1.0, 1.0)
+    return np.minimum(np.maximum(a, -1.0), 1.0)
 
 
 def simulate(

@@ -54,11 +54,10 @@ class RatedSupply:
     def __init__(self, hubs: tuple[Hub, ...]) -> None:
         self.p_max = np.array([h.p_max_kw for h in hubs])
         self.q_max = np.array([h.q_max_kvar for h in hubs])
-        self._energy_out = 0.0
-        self._energy_in = 0.0
+        self._p_kw: list[np.ndarray] = []
 
     def reset(self, seed: int) -> None:
-        self._energy_out = self._energy_in = 0.0
+        self._p_kw = []
 
     def start_hour(self, hour: int, participation: float, dt_h: float) -> None:
         return None
@@ -67,17 +66,17 @@ class RatedSupply:
         return None
 
     def limit(self, p_req_kw: np.ndarray, q_req_kvar: np.ndarray) -> Dispatch:
-        p = np.clip(p_req_kw, -self.p_max, self.p_max)
-        q = np.clip(q_req_kvar, -self.q_max, self.q_max)
-        return Dispatch(p, q, np.ones_like(p))
+        p = np.minimum(np.maximum(p_req_kw, -self.p_max), self.p_max)
+        q = np.minimum(np.maximum(q_req_kvar, -self.q_max), self.q_max)
+        return Dispatch(p, q, np.ones(len(p)))
 
     def commit(self, dispatch: Dispatch, dt_h: float) -> dict[str, np.ndarray]:
-        self._energy_out += float(np.clip(dispatch.p_kw, 0, None).sum() * dt_h)
-        self._energy_in += float(np.clip(-dispatch.p_kw, 0, None).sum() * dt_h)
+        self._p_kw.append(dispatch.p_kw * dt_h)
         return {"rho": dispatch.rho}
 
     def summary(self) -> dict[str, float]:
+        energy = np.array(self._p_kw) if self._p_kw else np.zeros(1)
         return {
-            "energy_discharged_kwh": round(self._energy_out, 6),
-            "energy_charged_kwh": round(self._energy_in, 6),
+            "energy_discharged_kwh": round(float(energy[energy > 0].sum()), 6),
+            "energy_charged_kwh": round(float(-energy[energy < 0].sum()), 6),
         }

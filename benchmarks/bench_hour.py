@@ -1,0 +1,80 @@
+"""Cost of one simulated hour against a bare OpenDSS solve-and-read on the same feeder.
+
+Run: ``python benchmarks/bench_hour.py [--hubs 890] [--days 200]``. Both are timed in this one
+process, interleaved, and the ratio is printed (target: <= 1.5x). The bare reference sets the
+load multiplier and the hub setpoints through the direct API, solves, checks convergence and
+reads every node voltage; the simulated hour is ``DaySimulator.run`` with the ``none``
+controller (profile, controller call, supply, records and the day's metrics included) divided
+by 24.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import opendssdirect
+
+from v2gctl.hubs import parse_hub_buses
+from v2gctl.profiles import load_profile
+from v2gctl.resources import resolve_feeder
+from v2gctl.simulation import DaySimulator, Scenario
+
+
+def bare_day(dss, profile, n_hubs: int) -> None:
+    gens = dss.Generators
+    for lam in profile.load_multiplier:
+        dss.Solution.LoadMult(float(lam))
+        for i in range(1, n_hubs + 1):
+            gens.Idx(i)
+            gens.kW(0.0)
+            gens.kvar(0.0)
+        dss.Solution.Solve()
+        assert dss.Solution.Converged()
+        np.asarray(dss.Circuit.AllBusMagPu())
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--hubs", default="890")
+    parser.add_argument("--days", type=int, default=200)
+    parser.add_argument("--profile", default="mild")
+    args = parser.parse_args()
+    buses = parse_hub_buses(args.hubs)
+    profile = load_profile(args.profile)
+
+    dss = opendssdirect.NewContext()
+    dss.Basic.AllowChangeDir(False)
+    dss.Text.Command(f'compile "{resolve_feeder("ieee34")}"')
+    for name in dss.RegControls.AllNames():
+        dss.Text.Command(f"RegControl.{name}.enabled=no")
+    dss.Text.Command("set controlmode=static")
+    dss.Solution.MaxIterations(100)
+    dss.Solution.Convergence(1e-6)
+    for bus in buses:
+        dss.Circuit.SetActiveBus(bus)
+        kv = dss.Bus.kVBase() * 3**0.5
+        dss.Text.Command(f"New Generator.g{bus} bus1={bus} phases=3 kV={kv} kW=0 kvar=0 model=1")
+
+    sim = DaySimulator(Scenario(profile=args.profile, hubs=buses, ev_constraints=False))
+    controller = sim.make_controller("none")
+    bare_t, sim_t = [], []
+    for _ in range(args.days):
+        t0 = time.perf_counter()
+        bare_day(dss, profile, len(buses))
+        t1 = time.perf_counter()
+        sim.run(controller, name="none")
+        t2 = time.perf_counter()
+        bare_t.append(t1 - t0)
+        sim_t.append(t2 - t1)
+    bare = np.median(bare_t) / 24 * 1e3
+    simulated = np.median(sim_t) / 24 * 1e3
+    print(f"hubs {','.join(buses)}, {args.days} days, median per hour")
+    print(f"bare OpenDSS solve-and-read: {bare:.4f} ms")
+    print(f"v2gctl simulated hour:       {simulated:.4f} ms")
+    print(f"ratio: {simulated / bare:.2f}x (target <= 1.5x)")
+
+
+if __name__ == "__main__":
+    main()

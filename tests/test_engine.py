@@ -1,0 +1,125 @@
+import os
+
+import numpy as np
+import pytest
+
+from v2gctl.engine import FeederEngine, HubModel
+from v2gctl.errors import ConfigError, SolveError
+from v2gctl.hubs import PAPER_FIVE_HUBS as PAPER_FIVE
+
+
+def test_compile_keeps_working_directory_and_reads_circuit(ieee34_master):
+    cwd = os.getcwd()
+    engine = FeederEngine(ieee34_master)
+    assert os.getcwd() == cwd
+    assert len(engine.node_names) == 95
+    assert len(engine.bus_names) == 37
+    assert engine.bus_kv_ll("890") == pytest.approx(4.16, rel=1e-3)
+    assert engine.bus_kv_ll("844") == pytest.approx(24.9, rel=1e-3)
+    assert set(PAPER_FIVE) <= set(engine.three_phase_buses())
+    assert "810" not in engine.three_phase_buses()  # single-phase lateral
+
+
+def test_baseline_mean_voltage_matches_facts(ieee34_master):
+    engine = FeederEngine(ieee34_master)
+    measured = {}
+    for lam in (1.0, 1.5, 3.0):
+        engine.set_load_multiplier(lam)
+        measured[lam] = engine.solve()
+    assert measured[1.0].mean() == pytest.approx(0.9589, abs=5e-4)
+    assert measured[1.5].mean() == pytest.approx(0.9077, abs=5e-4)
+    assert measured[3.0].mean() == pytest.approx(0.8079, abs=5e-4)
+    assert measured[1.5].min() == pytest.approx(0.684, abs=1e-3)
+
+
+def test_regulators_option_changes_the_answer(ieee34_master):
+    neutral = FeederEngine(ieee34_master)
+    active = FeederEngine(ieee34_master, regulators=True)
+    for e in (neutral, active):
+        e.set_load_multiplier(1.5)
+    assert active.solve().mean() > neutral.solve().mean() + 0.05
+
+
+def test_hub_delivers_setpoint_and_raises_voltage(ieee34_master):
+    engine = FeederEngine(ieee34_master)
+    engine.add_hubs(["890"], HubModel(vminpu=0.5))
+    engine.set_load_multiplier(1.5)
+    idle = engine.solve()
+    engine.set_hub_setpoints([500.0], [400.0])
+    supported = engine.solve()
+    assert supported.mean() == pytest.approx(0.9462, abs=1e-3)
+    np.testing.assert_allclose(engine.hub_output()[0], [500.0, 400.0], rtol=1e-3)
+    assert supported.mean() > idle.mean()
+
+
+def test_default_vminpu_hub_falls_back_to_impedance_at_deep_sag(ieee34_master):
+    engine = FeederEngine(ieee34_master)
+    engine.add_hubs(["890"])  # OpenDSS default vminpu 0.9
+    engine.set_load_multiplier(3.0)
+    engine.set_hub_setpoints([500.0], [400.0])
+    engine.solve()
+    delivered = engine.hub_output()[0, 0]
+    assert 150 < delivered < 400  # FACTS.md: about 248 kW instead of 500
+
+
+def test_diverged_solve_is_recovered_by_ramping(ieee34_master):
+    # Swinging the hub at 890 from full injection to full absorption under heavy load
+    # diverges when warm-started from the injecting state (seen in FACTS.md).
+    engine = FeederEngine(ieee34_master)
+    engine.add_hubs(["890"])
+    engine.set_load_multiplier(1.5)
+    engine.set_hub_setpoints([500.0], [400.0])
+    engine.solve()
+    engine.set_hub_setpoints([-500.0], [-400.0])
+    v = engine.solve()
+    assert engine.recoveries == 1
+    assert np.all(np.isfinite(v)) and 0.5 < v.mean() < 0.95
+    # The engine is healthy afterwards: the next answer equals a fresh engine's.
+    engine.set_hub_setpoints([300.0], [200.0])
+    fresh = FeederEngine(ieee34_master)
+    fresh.add_hubs(["890"])
+    fresh.set_load_multiplier(1.5)
+    fresh.set_hub_setpoints([300.0], [200.0])
+    # Equal to within the power-flow tolerance (warm and cold starts differ ~1e-6 pu).
+    np.testing.assert_allclose(engine.solve(), fresh.solve(), atol=1e-5)
+
+
+def test_unsolvable_case_reports_load_multiplier_and_setpoints(ieee34_master):
+    engine = FeederEngine(ieee34_master, max_iterations=1)
+    engine.add_hubs(["890"])
+    engine.set_load_multiplier(2.5)
+    engine.set_hub_setpoints([123.0], [45.0])
+    with pytest.raises(SolveError) as info:
+        engine.solve()
+    message = str(info.value)
+    assert "2.5" in message and "123.0 kW" in message and "45.0 kvar" in message
+
+
+def test_unchanged_state_is_not_solved_twice(ieee34_master):
+    engine = FeederEngine(ieee34_master)
+    engine.set_load_multiplier(1.2)
+    first = engine.solve()
+    first[:] = 0.0  # the caller's copy; the cache must not be shared
+    again = engine.solve()
+    assert again.mean() > 0.9
+
+
+def test_bad_inputs(ieee34_master, tmp_path):
+    with pytest.raises(ConfigError, match="not in feeder"):
+        FeederEngine(ieee34_master).bus_kv_ll("nowhere")
+    broken = tmp_path / "broken.dss"
+    broken.write_text("New Line.x bus1=a bus2=b\n")
+    with pytest.raises(ConfigError):
+        FeederEngine(broken)
+    with pytest.raises(ConfigError, match="vminpu"):
+        HubModel(vminpu=1.2)
+
+
+def test_second_feeder_compiles_with_hubs(ieee34mod2_master):
+    engine = FeederEngine(ieee34mod2_master)
+    assert len(engine.node_names) == 138
+    engine.add_hubs(list(PAPER_FIVE))
+    engine.set_load_multiplier(1.5)
+    idle = engine.solve().mean()
+    engine.set_hub_setpoints([500.0] * 5, [400.0] * 5)
+    assert engine.solve().mean() > idle + 0.05

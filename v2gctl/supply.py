@@ -78,5 +78,5 @@ class RatedSupply:
         energy = np.array(self._p_kw) if self._p_kw else np.zeros(1)
         return {
             "energy_discharged_kwh": round(float(energy[energy > 0].sum()), 6),
-            "energy_charged_kwh": round(float(-energy[energy < 0].sum()), 6),
+            "energy_charged_kwh": round(float(-energy[energy < 0].sum()), 6) + 0.0,
         }

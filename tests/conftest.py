@@ -15,3 +15,30 @@ def ieee34_master():
 @pytest.fixture(scope="session")
 def ieee34mod2_master():
     return resolve_feeder("ieee34mod2")
+
+
+@pytest.fixture
+def plugin_dist(tmp_path, monkeypatch):
+    """Write a tiny third-party distribution (modules + dist-info) and put it on sys.path.
+
+    ``make(dist, version, modules, controllers)``: ``modules`` maps module names to source,
+    ``controllers`` entry-point names to ``module:Class``. Returns the folder (for PYTHONPATH).
+    """
+    import sys
+
+    root = tmp_path / "site"
+    root.mkdir()
+    monkeypatch.syspath_prepend(str(root))
+
+    def make(dist: str, version: str, modules: dict, controllers: dict):
+        for name, source in modules.items():
+            (root / f"{name}.py").write_text(source)
+            monkeypatch.delitem(sys.modules, name, raising=False)
+        info = root / f"{dist.replace('-', '_')}-{version}.dist-info"
+        info.mkdir()
+        (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist}\nVersion: {version}\n")
+        lines = "".join(f"{k} = {v}\n" for k, v in controllers.items())
+        (info / "entry_points.txt").write_text(f"[v2gctl.controllers]\n{lines}")
+        return root
+
+    return make

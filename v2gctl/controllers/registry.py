@@ -3,17 +3,24 @@
 Modelled on pandas' plotting-backend loader: only the controller that is asked for is imported;
 ``package.module:Class`` is accepted too; an unknown name lists the installed ones with a
 did-you-mean; and (as in flake8's plugin finder) a plugin that fails to import is reported with
-its distribution and version without taking the other controllers down.
+its distribution and version without taking the other controllers down. Two distributions
+registering the same name do not shadow each other silently: the name is refused with both
+sources named (``v2gctl controllers`` lists both).
 """
 
 from __future__ import annotations
 
 import difflib
 import importlib
+from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib.metadata import EntryPoint, entry_points
+from typing import TYPE_CHECKING
 
-from v2gctl.errors import ConfigError, PluginError
+from v2gctl.errors import ConfigError, PluginError, V2GError
+
+if TYPE_CHECKING:
+    from v2gctl.controllers.base import Controller, ControllerContext
 
 GROUP = "v2gctl.controllers"
 
@@ -34,23 +41,29 @@ class ControllerInfo:
         return dict(self.__dict__)
 
 
-def _entry_points() -> dict[str, EntryPoint]:
-    found: dict[str, EntryPoint] = {}
+def _origin(ep: EntryPoint) -> tuple[str, str]:
+    """(distribution name, version) of an entry point, ``("unknown", "?")`` if not known."""
+    dist = getattr(ep, "dist", None)
+    if dist is None:
+        return "unknown", "?"
+    return dist.metadata["Name"] or "unknown", dist.version or "?"
+
+
+def _grouped() -> dict[str, list[EntryPoint]]:
+    """Entry points by name; the same (name, target, distribution) found twice counts once."""
+    found: dict[str, list[EntryPoint]] = {}
+    seen: set[tuple[str, str, str]] = set()
     for ep in entry_points(group=GROUP):
-        found.setdefault(ep.name, ep)
+        key = (ep.name, ep.value, _origin(ep)[0])
+        if key not in seen:
+            seen.add(key)
+            found.setdefault(ep.name, []).append(ep)
     return found
 
 
 def available() -> list[str]:
     """Names of every registered controller (nothing is imported)."""
-    return sorted(_entry_points())
-
-
-def _origin(ep: EntryPoint) -> tuple[str, str]:
-    dist = getattr(ep, "dist", None)
-    if dist is None:
-        return "unknown", "?"
-    return dist.metadata["Name"] or "unknown", dist.version or "?"
+    return sorted(_grouped())
 
 
 def _check(cls: object, where: str) -> type:
@@ -59,46 +72,90 @@ def _check(cls: object, where: str) -> type:
     return cls
 
 
+def _load_dotted(name: str) -> type:
+    module_name, _, attr = name.partition(":")
+    if not module_name or not attr:
+        raise ConfigError(f"controller {name!r} is not package.module:Class")
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        if exc.name and module_name.startswith(exc.name):
+            raise ConfigError(
+                f"controller {name!r}: no module named {exc.name!r} (is its package installed?)"
+            ) from None
+        raise PluginError(f"controller {name!r}: cannot import {module_name} ({exc})") from None
+    except (Exception, SystemExit) as exc:
+        raise PluginError(
+            f"controller {name!r}: importing {module_name} failed: {type(exc).__name__}: {exc}"
+        ) from None
+    if not hasattr(module, attr):
+        raise ConfigError(f"controller {name!r}: module {module_name} has no {attr!r}")
+    return _check(getattr(module, attr), repr(name))
+
+
+def _load_entry_point(name: str, ep: EntryPoint) -> type:
+    try:
+        cls = ep.load()
+    except (Exception, SystemExit) as exc:  # a plugin's import must not take the host down
+        dist, version = _origin(ep)
+        raise PluginError(
+            f"controller {name!r} from {dist} {version} failed to load: {type(exc).__name__}: {exc}"
+        ) from None
+    dist, version = _origin(ep)
+    return _check(cls, f"{name!r} ({ep.value} from {dist} {version})")
+
+
+def _conflict(name: str, eps: list[EntryPoint]) -> ConfigError:
+    sources = "; ".join("{} {}".format(*_origin(ep)) + f" ({ep.value})" for ep in eps)
+    return ConfigError(
+        f"controller name {name!r} is registered by more than one distribution: {sources}; "
+        "uninstall one or give package.module:Class"
+    )
+
+
 def load(name: str) -> type:
     """The controller class registered as ``name``, or given as ``package.module:Class``."""
     if ":" in name:
-        module_name, _, attr = name.partition(":")
-        try:
-            module = importlib.import_module(module_name)
-        except Exception as exc:
-            raise PluginError(f"controller {name!r}: cannot import {module_name} ({exc})") from None
-        if not hasattr(module, attr):
-            raise ConfigError(f"controller {name!r}: module {module_name} has no {attr!r}")
-        return _check(getattr(module, attr), repr(name))
-    eps = _entry_points()
+        return _load_dotted(name)
+    eps = _grouped()
     if name not in eps:
         names = sorted(eps)
-        close = difflib.get_close_matches(name, names, n=1)
+        close = difflib.get_close_matches(name.lower(), names, n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         raise ConfigError(
             f"unknown controller {name!r}{hint}; installed: {', '.join(names) or 'none'}"
             " (or give package.module:Class)"
         )
-    ep = eps[name]
+    if len(eps[name]) > 1:
+        raise _conflict(name, eps[name])
+    return _load_entry_point(name, eps[name][0])
+
+
+def build(name: str, context: ControllerContext, options: Mapping[str, str]) -> Controller:
+    """Load ``name`` and construct it; a plugin's own crash becomes a :class:`PluginError`."""
+    cls = load(name)
     try:
-        cls = ep.load()
+        return cls(context, **dict(options))
+    except V2GError:
+        raise
     except Exception as exc:
-        dist, version = _origin(ep)
         raise PluginError(
-            f"controller {name!r} from {dist} {version} failed to load: {type(exc).__name__}: {exc}"
+            f"controller {name!r} could not be built: {type(exc).__name__}: {exc}"
         ) from None
-    return _check(cls, repr(name))
 
 
 def describe_all() -> list[ControllerInfo]:
     """Every registered controller with its source and whether it loads."""
     infos = []
-    for name, ep in sorted(_entry_points().items()):
-        dist, version = _origin(ep)
-        try:
-            cls = load(name)
-            loads, error, description = True, "", getattr(cls, "description", "") or ""
-        except (PluginError, ConfigError) as exc:
-            loads, error, description = False, str(exc), ""
-        infos.append(ControllerInfo(name, ep.value, dist, version, loads, error, description))
+    for name, eps in sorted(_grouped().items()):
+        for ep in eps:
+            dist, version = _origin(ep)
+            try:
+                if len(eps) > 1:
+                    raise _conflict(name, eps)
+                cls = _load_entry_point(name, ep)
+                loads, error, description = True, "", getattr(cls, "description", "") or ""
+            except (PluginError, ConfigError) as exc:
+                loads, error, description = False, str(exc), ""
+            infos.append(ControllerInfo(name, ep.value, dist, version, loads, error, description))
     return infos

@@ -28,12 +28,8 @@ from v2gctl.simulation import DayResult, DaySimulator, Scenario
 COMPARE_FILE = "compare.json"
 #: Order of the paper's tables: baseline, RL, droop; other controllers follow by name.
 PAPER_ORDER = ("none", "sac", "droop")
-#: Summary keys of the battery columns, each with the names a fleet may report it under.
-BATTERY_KEYS: dict[str, tuple[str, ...]] = {
-    "energy_discharged_kwh": ("energy_discharged_kwh",),
-    "soc_end_mean": ("soc_end_mean", "end_mean_soc", "mean_soc_end", "final_mean_soc"),
-    "soh_loss": ("soh_loss", "soh_loss_mean", "mean_soh_loss", "soh_loss_pct"),
-}
+#: Summary keys of the battery columns (written by the fleet's supply; absent without EVs).
+BATTERY_KEYS = ("energy_discharged_kwh", "end_mean_soc", "soh_loss")
 _LABELS = {"none": "Baseline", "sac": "RL", "droop": "Droop"}
 
 
@@ -101,10 +97,8 @@ class Comparison:
 
 def battery_figure(summary: Mapping[str, Any], key: str) -> float | None:
     """A battery column's value from a summary (``None`` when the run has no fleet)."""
-    for name in BATTERY_KEYS[key]:
-        if summary.get(name) is not None:
-            return float(summary[name])
-    return None
+    value = summary.get(key)
+    return None if value is None else float(value)
 
 
 def default_controllers() -> tuple[list[str], list[str]]:

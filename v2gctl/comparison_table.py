@@ -91,7 +91,7 @@ def detail_table(comparison: Comparison) -> Any:
         table.add_row(
             row.label,
             _num(battery_figure(s, "energy_discharged_kwh"), ".0f"),
-            _num(battery_figure(s, "soc_end_mean"), ".3f"),
+            _num(battery_figure(s, "end_mean_soc"), ".3f"),
             _num(battery_figure(s, "soh_loss"), ".2g"),
             f"{s['node_min_pu']:.3f}",
             f"{s['node_max_pu']:.3f}",

@@ -1,0 +1,97 @@
+"""The report: figures, one self-contained HTML file and metrics.json from a run folder."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from v2gctl.cli import main
+from v2gctl.comparison import run_comparison, save_comparison
+from v2gctl.errors import ConfigError
+from v2gctl.hubs import PAPER_FIVE_HUBS
+from v2gctl.report import build_report, read_monitor
+from v2gctl.simulation import Scenario
+
+
+@pytest.fixture(scope="module")
+def five_hub_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("compare")
+    scenario = Scenario(profile="mild", hubs=PAPER_FIVE_HUBS)
+    save_comparison(run_comparison(scenario, ["none", "droop"]), folder)
+    return folder
+
+
+@pytest.fixture
+def monitor(tmp_path: Path) -> Path:
+    """A monitor file in Stable-Baselines3's format (a JSON comment line, then r, l, t)."""
+    path = tmp_path / "train" / "0.monitor.csv"
+    path.parent.mkdir()
+    rows = "\n".join(f"{-10 + i * 0.5},24,{i * 0.3:.1f}" for i in range(20))
+    path.write_text('#{"t_start": 0, "env_id": "V2G"}\nr,l,t\n' + rows + "\n")
+    return path
+
+
+@pytest.mark.slow
+def test_report_writes_every_figure_html_and_metrics(five_hub_run: Path, monitor: Path) -> None:
+    report = build_report(five_hub_run, training=monitor.parent)
+    names = {p.name for p in report.figures}
+    expected = {
+        f"{name}.png"
+        for name in ("profile", "mean_voltage_noev", "mean_voltage_ev", "fleet_soc", "ev_plugged",
+                     "droop-noev-hub_power", "droop-ev-hub_power", "none-noev-voltage_map",
+                     "droop-ev-voltage_map", "training")
+    }  # fmt: skip
+    assert expected <= names
+    for path in report.figures:
+        assert path.parent == five_hub_run / "figures"
+        assert path.read_bytes().startswith(b"\x89PNG")
+    html = report.html.read_text(encoding="utf-8")
+    images = re.findall(r"src='data:image/png;base64,[A-Za-z0-9+/=]+'", html)
+    assert len(images) == len(report.figures)
+    assert "http" not in html.replace("http-equiv", "")  # self-contained
+    assert "Droop (no EV)" in html and "Baseline (EV-constr.)" in html
+
+    metrics = json.loads(report.metrics.read_text())
+    assert metrics["paper_scenario"] is True and len(metrics["runs"]) == 4
+    base, droop = metrics["runs"][0], metrics["runs"][1]
+    assert base["improvement"] is None and droop["controller"] == "droop"
+    gain = droop["improvement"]
+    assert gain["mean_pu"] == pytest.approx(droop["summary"]["mean"] - base["summary"]["mean"])
+    assert gain["mean_pu"] > 0 and gain["violation_hours_removed"] > 0
+    assert droop["paper"]["row"] == "Droop (coord.)"
+    assert metrics["training"]["episodes"] == 20 and metrics["training"]["timesteps"] == 480
+
+
+@pytest.mark.slow
+def test_report_is_deterministic_and_takes_svg(five_hub_run: Path, tmp_path: Path) -> None:
+    first = build_report(five_hub_run, tmp_path / "a", "svg")
+    again = build_report(five_hub_run, tmp_path / "b", "svg")
+    assert first.html.read_bytes() == again.html.read_bytes()
+    assert all(p.suffix == ".svg" for p in first.figures)
+    assert "data:image/svg+xml;base64," in first.html.read_text()
+    assert not (five_hub_run / "figures" / "profile.svg").exists()  # --output was honoured
+
+
+def test_report_of_a_simulate_folder(tmp_path: Path) -> None:
+    run = tmp_path / "sim"
+    CliRunner().invoke(main, ["simulate", "--no-ev-constraints", "--output", str(run)])
+    result = CliRunner().invoke(main, ["report", str(run), "--fig-format", "pdf"])
+    assert result.exit_code == 0, result.output
+    assert (run / "figures" / "profile.pdf").read_bytes().startswith(b"%PDF")
+    assert (run / "figures" / "voltage_map.pdf").is_file()
+    assert "data:image/png;base64," in (run / "report.html").read_text()  # PDFs embed as PNG
+
+
+def test_bad_inputs_are_config_errors(tmp_path: Path) -> None:
+    result = CliRunner().invoke(main, ["report", str(tmp_path / "none")])
+    assert result.exit_code == 2 and "does not exist" in result.output
+    result = CliRunner().invoke(main, ["report", str(tmp_path)])
+    assert result.exit_code == 2 and "compare.json" in result.output
+    bad = tmp_path / "m.csv"
+    bad.write_text("a,b\n1,2\n")
+    with pytest.raises(ConfigError, match="columns r, l"):
+        read_monitor(bad)

@@ -1,0 +1,40 @@
+"""`v2gctl report`: figures, one self-contained HTML file and metrics.json for a run folder."""
+
+from __future__ import annotations
+
+import click
+
+
+@click.command()
+@click.argument("run_dir", type=click.Path(file_okay=False))
+@click.option("--output", type=click.Path(file_okay=False), help="Folder (default: RUN_DIR).")
+@click.option(
+    "--fig-format",
+    type=click.Choice(("png", "svg", "pdf")),
+    default="png",
+    show_default=True,
+    help="File format of the figures (the HTML embeds PNG or SVG).",
+)
+@click.option(
+    "--training",
+    type=click.Path(),
+    help="A training run folder (or its monitor CSV): adds the training curve.",
+)
+@click.option("--debug", is_flag=True, help="Show the Python traceback on errors.")
+def report(
+    run_dir: str, output: str | None, fig_format: str, training: str | None, debug: bool
+) -> None:
+    """Write figures, report.html and metrics.json for a `compare` (or `simulate`) folder."""
+    from pathlib import Path
+
+    from v2gctl.report import build_report
+
+    result = build_report(
+        Path(run_dir),
+        Path(output) if output else None,
+        fig_format,
+        Path(training) if training else None,
+    )
+    for path in result.figures:
+        click.echo(f"  {path}", err=True)
+    click.echo(str(result.html))

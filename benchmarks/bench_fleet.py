@@ -1,0 +1,57 @@
+"""Cost of a day with the EV fleet against the same day without it (target: <= 2x).
+
+Run: ``python benchmarks/bench_fleet.py [--hubs 890] [--days 30] [--controller droop]``.
+Both days are timed in this one process, interleaved: the same scenario with
+``--ev-constraints`` (the default fleet, 160 EVs per hub) and ``--no-ev-constraints``. With a
+closed-loop controller the two days may take different numbers of inner iterations (the fleet
+limits the request), so the ``none`` controller is also timed: it isolates the fleet's own
+per-hour cost (start_hour, limit, commit with the SOC/SOH update).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from v2gctl.hubs import parse_hub_buses
+from v2gctl.simulation import DaySimulator, Scenario
+
+
+def best_of(sim: DaySimulator, controller: str, days: int) -> tuple[float, int]:
+    ctrl = sim.make_controller(controller)
+    times, iterations = [], 0
+    for _ in range(days):
+        t0 = time.perf_counter()
+        result = sim.run(ctrl, name=controller)
+        times.append(time.perf_counter() - t0)
+        iterations = int(result.hourly.groupby("hour")["inner_iterations"].first().sum())
+    times.sort()
+    return times[len(times) // 2], iterations
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--hubs", default="890")
+    parser.add_argument("--profile", default="mild")
+    parser.add_argument("--days", type=int, default=30)
+    parser.add_argument("--controller", default="droop")
+    args = parser.parse_args()
+    hubs = parse_hub_buses(args.hubs)
+    sims = {
+        ev: DaySimulator(Scenario(profile=args.profile, hubs=hubs, ev_constraints=ev))
+        for ev in (True, False)
+    }
+    for controller in dict.fromkeys(("none", args.controller)):
+        for sim in sims.values():  # warm up
+            sim.run(sim.make_controller(controller))
+        with_fleet, it_fleet = best_of(sims[True], controller, args.days)
+        without, it_plain = best_of(sims[False], controller, args.days)
+        print(
+            f"{controller:>8}: with fleet {with_fleet * 1e3:7.2f} ms/day ({it_fleet} solves in "
+            f"the window), without {without * 1e3:7.2f} ms/day ({it_plain}); "
+            f"ratio {with_fleet / without:.2f}x (target <= 2x)"
+        )
+
+
+if __name__ == "__main__":
+    main()

@@ -14,6 +14,10 @@ def _num(value: Any, spec: str) -> str:
     return "—" if value is None else format(value, spec)
 
 
+def _percent(value: float | None) -> float | None:
+    return None if value is None else value * 100
+
+
 def _figures(values: dict[str, Any] | None) -> list[str]:
     values = values or {}
     return [
@@ -33,9 +37,9 @@ def _diff(row: ComparisonRow) -> list[str]:
 
 def title(comparison: Comparison) -> str:
     s = comparison.scenario
-    which = "I (single hub)" if len(s.hubs) == 1 else "II (multi-hub)"
-    paper = f" — beside the paper's Table {which}" if comparison.paper_scenario else ""
-    return f"profile {s.profile} | hubs {','.join(s.hubs)} | seed {s.seed}{paper}"
+    which = "I" if len(s.hubs) == 1 else "II"
+    paper = f" | paper's Table {which}" if comparison.paper_scenario else ""
+    return f"{s.profile} | hubs {','.join(s.hubs)} | seed {s.seed}{paper}"
 
 
 def voltage_table(comparison: Comparison) -> Any:
@@ -68,22 +72,23 @@ def detail_table(comparison: Comparison) -> Any:
     from rich.table import Table
 
     table = Table(
-        title="Battery and node-level figures",
+        title="Battery (fleet) and node-level figures",
         title_justify="left",
         box=box.SIMPLE_HEAD,
         pad_edge=False,
+        padding=(0, 0, 0, 1),
     )
     table.add_column("Scenario", no_wrap=True)
     for name, justify in (
         ("E out\nkWh", "right"),
         ("SOC\nend", "right"),
-        ("SOH\nloss", "right"),
+        ("SOH\nloss %", "right"),
         ("node\nmin", "right"),
         ("node\nmax", "right"),
         ("node-h\nout", "right"),
-        ("worst\nbus, h", "right"),
+        ("worst\nbus@h", "right"),
     ):
-        table.add_column(name, justify=justify)
+        table.add_column(name, justify=justify, no_wrap=True)
     for row in comparison.rows:
         if not row.ok:
             continue
@@ -92,11 +97,11 @@ def detail_table(comparison: Comparison) -> Any:
             row.label,
             _num(battery_figure(s, "energy_discharged_kwh"), ".0f"),
             _num(battery_figure(s, "end_mean_soc"), ".3f"),
-            _num(battery_figure(s, "soh_loss"), ".2g"),
+            _num(_percent(battery_figure(s, "soh_loss")), ".4f"),
             f"{s['node_min_pu']:.3f}",
             f"{s['node_max_pu']:.3f}",
             str(s["node_hours_outside"]),
-            f"{s['worst_bus']} h{s['worst_hour']}",
+            f"{s['worst_bus']}@{s['worst_hour']}",
         )
     return table
 

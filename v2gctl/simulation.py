@@ -134,6 +134,9 @@ class DaySimulator:
             profile=self.profile,
             ev_constraints=self.scenario.ev_constraints,
             seed=self.scenario.seed,
+            hub_vminpu=self.scenario.hub_vminpu,
+            regulators=self.scenario.regulators,
+            fleet=str(self.scenario.fleet),
             extras=dict(extras or {}),
         )
 

@@ -52,6 +52,12 @@ class ControllerContext:
     seed: int = 0
     #: Length of a control step in hours.
     dt_h: float = 1.0
+    #: The scenario's hub generator ``vminpu`` (below it OpenDSS delivers less than asked).
+    hub_vminpu: float = 0.9
+    #: Whether the feeder's RegControls are active (the paper's setup holds them at neutral).
+    regulators: bool = False
+    #: The fleet (shipped name or TOML path) behind the hubs when ``ev_constraints`` is on.
+    fleet: str = "default"
     #: Anything else a built-in needs (e.g. a factory for a private feeder engine).
     extras: Mapping[str, object] = field(default_factory=dict)
 

@@ -1,0 +1,119 @@
+"""The oracle: each hour's SLP (limits, caps), the day plan, and no controller beats it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from v2gctl.engine import FeederEngine, HubModel
+from v2gctl.errors import ConfigError
+from v2gctl.optimal.sensitivity import jacobian, solve_at
+from v2gctl.optimal.slp import HourLimits, solve_hour, violation
+from v2gctl.simulation import DaySimulator, Scenario
+
+
+@pytest.fixture(scope="module")
+def engine(ieee34_master):
+    eng = FeederEngine(ieee34_master)
+    eng.add_hubs(["890", "844"], HubModel(vminpu=0.9))
+    return eng
+
+
+def _rated(n: int, p: float = 500.0, q: float = 400.0) -> HourLimits:
+    return HourLimits(np.full(n, -p), np.full(n, p), np.full(n, q))
+
+
+def test_jacobian_matches_a_direct_difference(engine):
+    engine.set_load_multiplier(1.2)
+    x = np.array([100.0, 50.0, 80.0, 0.0])
+    v = solve_at(engine, x)
+    lim = _rated(2)
+    jac = jacobian(engine, x, v, *lim.box())
+    dv = solve_at(engine, x + np.array([0.0, 0.0, 0.0, 20.0])) - v
+    assert dv == pytest.approx(jac[:, 3] * 20.0, abs=2e-5)
+    assert (jac.mean(axis=0) > 0).all()  # injecting P or Q raises the feeder mean
+
+
+@settings(
+    max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    lam=st.floats(0.6, 3.0),
+    p=st.floats(50.0, 600.0),
+    s_share=st.floats(0.0, 1.0),
+)
+def test_hour_optimum_is_feasible_and_no_worse_than_idle(engine, lam, p, s_share):
+    engine.set_load_multiplier(lam)
+    v_idle = solve_at(engine, np.zeros(4))
+    cap = np.maximum(1.05, v_idle)
+    s_cap = np.array([s_share, 1.0 - s_share]) * 700.0
+    lim = HourLimits(
+        np.zeros(2), np.full(2, p), np.full(2, 400.0), s_cap=s_cap, eta=0.96, apparent=True
+    )
+    sol = solve_hour(engine, lim, 0.9503, cap)
+    n = 2
+    assert (sol.x[:n] >= -1e-9).all() and (sol.x[:n] <= p + 1e-9).all()
+    assert (np.abs(sol.x[n:]) <= 400.0 + 1e-9).all()
+    assert (np.hypot(sol.x[:n], sol.x[n:]) <= s_cap + 1e-6).all()
+    # What is returned is what OpenDSS gives for it, and never worse than doing nothing.
+    assert solve_at(engine, sol.x) == pytest.approx(sol.voltages, abs=1e-6)
+    assert sol.violation <= violation(v_idle, 0.9503, cap) + 1e-9
+    assert sol.voltages.max() <= cap.max() + 1e-4
+
+
+def test_hour_optimum_reaches_the_target_at_least_energy(engine):
+    engine.set_load_multiplier(1.2)
+    v_idle = solve_at(engine, np.zeros(4))
+    cap = np.maximum(1.05, v_idle)
+    sol = solve_hour(engine, _rated(2), 0.9503, cap)
+    assert sol.mean >= 0.9503 - 2e-5
+    # Vars are free without EVs: a cheaper point (less P) cannot reach the target.
+    less = sol.x.copy()
+    less[:2] *= 0.9
+    if sol.x[:2].sum() > 1.0:
+        assert solve_at(engine, less).mean() < sol.mean
+    full = solve_at(engine, np.array([500.0, 500.0, 400.0, 400.0])).mean()
+    assert sol.mean <= full + 1e-9
+
+
+def test_unreachable_target_gives_the_hubs_best(engine):
+    engine.set_load_multiplier(3.0)
+    cap = np.maximum(1.05, solve_at(engine, np.zeros(4)))
+    sol = solve_hour(engine, _rated(2), 0.95, cap)
+    full = solve_at(engine, np.array([500.0, 500.0, 400.0, 400.0])).mean()
+    assert sol.mean == pytest.approx(full, abs=2e-5)
+
+
+def test_options_are_checked():
+    sim = DaySimulator(Scenario(hubs=("890",), ev_constraints=False))
+    with pytest.raises(ConfigError, match="objective"):
+        sim.make_controller("oracle", {"objective": "fast"})
+    with pytest.raises(ConfigError, match="margin"):
+        sim.make_controller("oracle", {"margin": "x"})
+    with pytest.raises(ConfigError, match="valid options"):
+        sim.make_controller("oracle", {"tau": "1"})
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("ev", [False, True])
+def test_oracle_day_beats_droop_and_respects_the_fleet(ev):
+    sim = DaySimulator(Scenario(hubs=("890",), profile="mild", ev_constraints=ev))
+    droop = sim.run(sim.make_controller("droop"), name="droop").summary
+    oracle = sim.make_controller("oracle")
+    result = sim.run(oracle, name="oracle")
+    s = result.summary
+    assert s["violation_hours"] <= droop["violation_hours"]
+    assert s["min"] >= droop["min"] - 1e-6
+    assert s["node_max_pu"] <= max(1.05, droop["node_max_pu"]) + 1e-4
+    # The simulator's own solve agrees with the plan, hour by hour.
+    means = result.hourly.groupby("hour").feeder_mean_pu.first().to_numpy()
+    assert means == pytest.approx(oracle.plan.means, abs=1e-5)
+    assert oracle.resolved_hours == 0
+    if ev:  # never asks more than the EVs can give: the supply never scales a request down
+        assert (result.hourly["rho"] >= 1 - 1e-9).all()
+    # A second day with the same seed reuses the plan and repeats the day.
+    again = sim.run(oracle, name="oracle").summary
+    assert again["violation_hours"] == s["violation_hours"]
+    assert again["min"] == pytest.approx(s["min"], abs=1e-9)

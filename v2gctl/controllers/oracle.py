@@ -1,0 +1,153 @@
+"""The optimal-dispatch reference: the best the hubs can physically do on the paper's metrics.
+
+A centralised controller that knows the day (the profile and, with EV constraints, the
+fleet and its seed) and plans it in :meth:`Oracle.reset` on a private feeder engine and a
+private copy of the supply (:mod:`v2gctl.optimal.plan`). Each hour it returns the planned
+setpoints; what counts is still the simulator's own OpenDSS solve.
+
+Objective, lexicographic, on the paper's table: first the fewest violation hours (hourly
+feeder mean below 0.95 pu), then the highest minimum of the hourly means, then the least
+battery energy; no node is pushed above 1.05 pu. With EV constraints the energy over the day
+is spent where it removes the most violation hours, and what is left lifts the worst hours.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+
+from v2gctl.controllers.base import (
+    Controller,
+    ControllerContext,
+    Observation,
+    raise_unknown_options,
+)
+from v2gctl.errors import ConfigError
+from v2gctl.supply import HubSupply, RatedSupply
+
+#: How far (relative) the fleet the plan saw may differ from the one observed before the
+#: oracle re-solves the hour on what it observes.
+SYNC_TOL = 1e-6
+
+
+def _number(key: str, text: str, low: float, high: float) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not low <= value <= high:
+        raise ConfigError(f"oracle option {key}={text!r} must be a number in [{low:g}, {high:g}]")
+    return value
+
+
+class Oracle(Controller):
+    """Centralised optimal dispatch with perfect knowledge of the day (an upper bound).
+
+    Options (``--option KEY=VALUE``):
+        threshold: the hourly-mean voltage below which an hour is a violation (0.95 pu).
+        margin: how far above the threshold the oracle aims, pu (default 3e-4).
+        v_max: the node voltage cap, pu (default 1.05).
+        objective: ``table`` (default: fewest violation hours, then the highest minimum
+            hourly mean, then the least energy) or ``hours`` (fewest violation hours, then
+            the least energy).
+    """
+
+    OPTIONS: ClassVar[tuple[str, ...]] = ("threshold", "margin", "v_max", "objective")
+    description = "optimal dispatch with perfect knowledge of the day (SLP on OpenDSS; upper bound)"
+
+    def __init__(self, context: ControllerContext, **options: str) -> None:
+        self.context = context
+        raise_unknown_options(type(self).__name__, options, self.OPTIONS)
+        if context.profile is None:
+            raise ConfigError("the oracle needs the day's profile in its context")
+        self.threshold = _number("threshold", options.get("threshold", "0.95"), 0.5, 1.2)
+        self.margin = _number("margin", options.get("margin", "3e-4"), 0.0, 0.05)
+        self.v_max = _number("v_max", options.get("v_max", "1.05"), 1.0, 1.5)
+        from v2gctl.optimal.plan import OBJECTIVES
+
+        self.objective = options.get("objective", OBJECTIVES[0])
+        if self.objective not in OBJECTIVES:
+            raise ConfigError(
+                f"oracle option objective={self.objective!r} is not valid; "
+                f"valid: {', '.join(OBJECTIVES)}"
+            )
+        self.p_max = np.array([h.p_max_kw for h in context.hubs], dtype=float)
+        self.q_max = np.array([h.q_max_kvar for h in context.hubs], dtype=float)
+        self._engine: Any = None
+        self._plans: dict[int, Any] = {}
+        self.plan: Any = None
+        #: Hours re-solved because the observed fleet differed from the planned one.
+        self.resolved_hours = 0
+
+    def _make_engine(self) -> Any:
+        from v2gctl.engine import FeederEngine, HubModel
+
+        ctx = self.context
+        engine = FeederEngine(ctx.feeder, regulators=ctx.regulators)
+        engine.add_hubs(ctx.hub_buses, HubModel(vminpu=ctx.hub_vminpu))
+        return engine
+
+    def _make_supply(self, seed: int) -> HubSupply:
+        if not self.context.ev_constraints:
+            return RatedSupply(self.context.hubs)
+        from v2gctl.fleet import make_fleet_supply
+
+        return make_fleet_supply(self.context.fleet, self.context.hubs, seed=seed)
+
+    def planner(self, seed: int) -> Any:
+        from v2gctl.optimal.plan import DayPlanner
+
+        if self._engine is None:
+            self._engine = self._make_engine()
+        return DayPlanner(
+            self._engine,
+            self.context.profile,  # type: ignore[arg-type]
+            self.p_max,
+            self.q_max,
+            lambda: self._make_supply(seed),
+            threshold=self.threshold,
+            margin=self.margin,
+            v_max=self.v_max,
+            objective=self.objective,
+        )
+
+    def reset(self, seed: int | None = None) -> None:
+        """Plan the day (once per seed)."""
+        seed = self.context.seed if seed is None else int(seed)
+        if seed not in self._plans:
+            self._plans[seed] = self.planner(seed).plan()
+        self.plan = self._plans[seed]
+        self._seed = seed
+
+    def act(self, observation: Observation) -> np.ndarray:
+        if self.plan is None:
+            self.reset(self.context.seed)
+        hour = observation.hour
+        x = self.plan.x[hour]
+        planned = self.plan.avail[hour]
+        fleet = observation.fleet
+        if fleet is not None and planned is not None:
+            seen = np.asarray(fleet.p_discharge_avail_kw, dtype=float)
+            if np.any(np.abs(seen - planned) > SYNC_TOL * (1.0 + np.abs(planned))):
+                x = self._resolve(observation)
+        n = len(self.p_max)
+        a_p = np.divide(x[:n], self.p_max, out=np.zeros(n), where=self.p_max > 0)
+        a_q = np.divide(x[n:], self.q_max, out=np.zeros(n), where=self.q_max > 0)
+        return np.clip(np.column_stack([a_p, a_q]), -1.0, 1.0)
+
+    def _resolve(self, observation: Observation) -> np.ndarray:
+        """The hour's optimum on the fleet as observed (the plan no longer matches it)."""
+        from v2gctl.optimal.plan import hour_limits
+
+        self.resolved_hours += 1
+        planner = self.planner(self._seed)
+
+        class _Seen:
+            cfg = getattr(planner.make_supply(), "cfg", None)
+
+            def view(self) -> Any:
+                return observation.fleet
+
+        limits = hour_limits(_Seen(), self.p_max, self.q_max)  # type: ignore[arg-type]
+        return planner.solve(observation.hour, limits, self.threshold + self.margin)

@@ -1,0 +1,289 @@
+"""The oracle's day: which hours to fix, and how the EV energy is spread over the day.
+
+The objective is the paper's table read lexicographically (``objective="table"``): the fewest
+violation hours (hourly feeder mean below 0.95 pu), then the highest minimum of the hourly
+means, then the least battery energy. ``objective="hours"`` drops the second stage: the least
+energy that removes every avoidable violation hour (unfixable hours are still lifted).
+
+Without EV constraints the hours are independent: each hour's best mean ``M_t`` comes from
+the SLP of :mod:`~v2gctl.optimal.slp` (maximise), the day's best minimum is ``L = min M_t``
+(or an idle hour outside the V2G window), and each hour then gets the least-energy dispatch
+that reaches ``max(L, 0.95 + margin)`` where it can (its maximum where it cannot).
+
+With EV constraints the fleet's energy couples the hours. The planner knows the day (profile
+and fleet seed) and simulates it on a private copy of the supply, hour by hour, with the same
+allocation and SOC model the simulator uses:
+
+1. greedy: hours are tried cheapest first (smallest idle shortfall); an hour joins the set of
+   fixed hours only if the whole day, replayed from that hour on, still fixes every hour in
+   the set (spending energy early can starve a later hour);
+2. water level: a common floor ``L`` under every active hour (``hours``: under the unfixed
+   hours only) is raised by bisection as long as every fixed hour stays fixed.
+
+Greedy and bisection are heuristics on a problem with integer hours: the plan is an upper
+reference that no controller in this package beats, not a proven global optimum.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from v2gctl.engine import FeederEngine
+from v2gctl.optimal.sensitivity import solve_at
+from v2gctl.optimal.slp import POLYGON, HourLimits, solve_hour
+from v2gctl.profiles import DayProfile
+from v2gctl.supply import HubSupply
+
+#: An hour counts as fixed when its mean is at least the threshold plus this (pu), so that
+#: the simulator's own solve (warm-started differently, ~1e-7 pu apart) agrees.
+FIXED_SLACK = 1e-4
+#: Bisection steps of the water level.
+LEVEL_STEPS = 10
+#: How far above a water level the SLP aims (its tolerance is 2e-5 pu).
+LEVEL_MARGIN = 5e-5
+#: A target no hour reaches: the SLP then maximises the hourly mean (within the node caps).
+MAXIMISE = 2.0
+#: ``table``: fewest violation hours, then the highest hourly-mean minimum, then the least
+#: energy; ``hours``: fewest violation hours, then the least energy.
+OBJECTIVES = ("table", "hours")
+
+
+@dataclass
+class DayPlan:
+    """Setpoints for every hour (kW, kvar; rows ``[P_1..P_n, Q_1..Q_n]``) and what they give."""
+
+    x: np.ndarray
+    means: np.ndarray
+    targets: dict[int, float]
+    #: Each hour's discharge capability the plan saw (n_hubs); ``None`` without a fleet view.
+    avail: list[np.ndarray | None]
+    #: Supply state before each hour (EV days), to replay the day from any hour.
+    states: dict[int, Any] = field(default_factory=dict, repr=False)
+    #: Battery energy the day discharges, as the supply counts it (kWh).
+    cost_kwh: float = 0.0
+    simulations: int = 0
+
+    def fixed(self, threshold: float) -> set[int]:
+        return {h for h in self.targets if self.means[h] >= threshold + FIXED_SLACK}
+
+
+def hour_limits(supply: HubSupply, p_max: np.ndarray, q_max: np.ndarray) -> HourLimits:
+    """The hub limits and energy cost this hour, read from the supply."""
+    view = supply.view()
+    if view is None:
+        return HourLimits(-p_max, p_max, q_max)
+    avail = np.asarray(view.p_discharge_avail_kw, dtype=float)
+    cfg = getattr(supply, "cfg", None)
+    zero = np.zeros_like(p_max)
+    if cfg is None:  # an unknown fleet model: its discharge capability bounds P
+        return HourLimits(zero, np.minimum(p_max, avail), q_max)
+    eta = float(cfg.discharge_efficiency)
+    if cfg.reactive_power == "battery":
+        return HourLimits(zero, p_max, q_max, s_cap=eta * avail, eta=eta, apparent=True)
+    return HourLimits(zero, np.minimum(p_max, eta * avail), q_max, eta=eta)
+
+
+def _inside(limits: HourLimits, x: np.ndarray) -> np.ndarray:
+    """``x`` moved inside the hour's limits (a warm start from another plan)."""
+    lo, hi = limits.box()
+    x = np.clip(x, lo, hi)
+    if limits.s_cap is not None:
+        n = limits.n
+        s = np.hypot(x[:n], x[n:])
+        room = limits.s_cap * np.cos(np.pi / POLYGON)
+        scale = np.where(s > room, room / np.maximum(s, 1e-12), 1.0)
+        x = x * np.concatenate([scale, scale])
+    return x
+
+
+class DayPlanner:
+    """Plans a day on a private engine and a private supply copy.
+
+    Args:
+        engine: a private feeder engine with the scenario's hubs (same hub model).
+        profile: the day.
+        p_max, q_max: hub ratings (kW, kvar).
+        make_supply: builds a fresh supply reset to the day's seed.
+        threshold: the violation threshold of the hourly mean (0.95 pu).
+        margin: how far above the threshold the SLP aims (pu).
+        v_max: the upper voltage limit of every node (1.05 pu).
+        objective: one of :data:`OBJECTIVES`.
+    """
+
+    def __init__(
+        self,
+        engine: FeederEngine,
+        profile: DayProfile,
+        p_max: np.ndarray,
+        q_max: np.ndarray,
+        make_supply: Callable[[], HubSupply],
+        *,
+        threshold: float = 0.95,
+        margin: float = 3e-4,
+        v_max: float = 1.05,
+        objective: str = "table",
+    ) -> None:
+        self.engine = engine
+        self.profile = profile
+        self.p_max, self.q_max = np.asarray(p_max, float), np.asarray(q_max, float)
+        self.make_supply = make_supply
+        self.threshold, self.target, self.v_max = threshold, threshold + margin, v_max
+        self.objective = objective
+        self.active = [h for h in profile.hours if profile.v2g_active[h]]
+        self._idle: dict[int, np.ndarray] = {}
+        self._warm: dict[int, np.ndarray] = {}
+        self.simulations = 0
+
+    def idle_voltages(self, hour: int) -> np.ndarray:
+        if hour not in self._idle:
+            self.engine.set_load_multiplier(float(self.profile.load_multiplier[hour]))
+            self._idle[hour] = solve_at(self.engine, np.zeros(2 * len(self.p_max)))
+        return self._idle[hour]
+
+    def solve(self, hour: int, limits: HourLimits, target: float) -> np.ndarray:
+        """The hour's SLP optimum (kW, kvar), warm-started from the last answer for the hour."""
+        v_idle = self.idle_voltages(hour)
+        self.engine.set_load_multiplier(float(self.profile.load_multiplier[hour]))
+        warm = self._warm.get(hour)
+        x0 = None if warm is None else _inside(limits, warm)
+        cap = np.maximum(self.v_max, v_idle)
+        sol = solve_hour(self.engine, limits, target, cap, x0)
+        if x0 is not None and sol.violation > 1e-6 and x0.any():
+            cold = solve_hour(self.engine, limits, target, cap, None)
+            if (cold.violation, cold.cost) < (sol.violation, sol.cost):
+                sol = cold
+        self._warm[hour] = sol.x
+        return sol.x
+
+    # -- simulating a day ----------------------------------------------------------------
+    def simulate(
+        self,
+        targets: Mapping[int, float],
+        *,
+        base: DayPlan | None = None,
+        start: int = 0,
+        required: Sequence[int] = (),
+    ) -> DayPlan | None:
+        """The day with ``targets`` (hour -> target mean; other hours idle).
+
+        With ``base`` the hours before ``start`` are taken from it and the supply resumes from
+        its state at ``start``. ``None`` when an hour in ``required`` ends unfixed.
+        """
+        self.simulations += 1
+        n_hours, n2 = len(self.profile.load_multiplier), 2 * len(self.p_max)
+        if base is not None and start in base.states:
+            plan = DayPlan(
+                base.x.copy(),
+                base.means.copy(),
+                dict(targets),
+                list(base.avail),
+                {h: s for h, s in base.states.items() if h <= start},
+            )
+            supply = copy.deepcopy(base.states[start])
+        else:
+            start = 0
+            plan = DayPlan(
+                np.zeros((n_hours, n2)), np.zeros(n_hours), dict(targets), [None] * n_hours
+            )
+            supply = self.make_supply()
+        need = set(required)
+        for hour in range(start, n_hours):
+            lam = float(self.profile.load_multiplier[hour])
+            if hour in self.active:
+                plan.states[hour] = copy.deepcopy(supply)
+            supply.start_hour(hour, float(self.profile.participation[hour]), 1.0)
+            view = supply.view()
+            plan.avail[hour] = None if view is None else np.array(view.p_discharge_avail_kw)
+            x = np.zeros(n2)
+            if hour in self.active and hour in targets:
+                limits = hour_limits(supply, self.p_max, self.q_max)
+                x = self.solve(hour, limits, targets[hour])
+            n = len(self.p_max)
+            dispatch = supply.limit(x[:n], x[n:])
+            x = np.concatenate([dispatch.p_kw, dispatch.q_kvar])
+            plan.x[hour] = x
+            self.engine.set_load_multiplier(lam)
+            plan.means[hour] = float(solve_at(self.engine, x).mean())
+            if hour in need and plan.means[hour] < self.threshold + FIXED_SLACK:
+                return None
+            supply.commit(dispatch, 1.0)
+        plan.cost_kwh = float(supply.summary().get("energy_discharged_kwh", 0.0))
+        return plan
+
+    # -- planning ------------------------------------------------------------------------
+    def plan(self) -> DayPlan:
+        """The day's plan (see the module docstring)."""
+        coupled = self.make_supply().view() is not None
+        plan = self._plan_coupled() if coupled else self._plan_independent()
+        plan.simulations = self.simulations
+        return plan
+
+    def _inactive_floor(self) -> float:
+        """The lowest hourly mean the hubs cannot touch (hours outside the V2G window)."""
+        idle = [self.idle_voltages(h).mean() for h in self.profile.hours if h not in self.active]
+        return float(min(idle, default=np.inf))
+
+    def _plan_independent(self) -> DayPlan:
+        """No energy coupling: each hour's best, then the least energy that keeps it."""
+        if self.objective == "hours":
+            plan = self.simulate(dict.fromkeys(self.active, self.target))
+            assert plan is not None
+            return plan
+        best = self.simulate(dict.fromkeys(self.active, MAXIMISE))
+        assert best is not None
+        level = min(min(best.means[h] for h in self.active), self._inactive_floor())
+        targets = {}
+        for h in self.active:
+            want = level + LEVEL_MARGIN
+            if best.means[h] >= self.threshold + FIXED_SLACK:
+                want = max(want, self.target)
+            targets[h] = MAXIMISE if want >= best.means[h] - 1e-5 else want
+        plan = self.simulate(targets)
+        assert plan is not None
+        return plan
+
+    def _plan_coupled(self) -> DayPlan:
+        """Energy over the day: greedy fixed hours, then a water level (module docstring)."""
+        idle_mean = {h: float(self.idle_voltages(h).mean()) for h in self.active}
+        easy = [h for h in self.active if idle_mean[h] >= self.threshold + FIXED_SLACK]
+        hard = sorted((h for h in self.active if h not in easy), key=lambda h: (-idle_mean[h], h))
+        fixed: list[int] = []
+        plan = self.simulate(dict.fromkeys(easy, self.target))
+        assert plan is not None
+        for hour in hard:
+            trial = sorted([*fixed, hour])
+            targets = dict.fromkeys([*easy, *trial], self.target)
+            got = self.simulate(targets, base=plan, start=hour, required=trial)
+            if got is not None:
+                fixed, plan = trial, got
+        if self.objective == "hours":
+            rest = [h for h in hard if h not in fixed]
+            return self._water_level(plan, easy + fixed, rest, self.threshold) if rest else plan
+        return self._water_level(plan, easy + fixed, [], self._inactive_floor())
+
+    def _water_level(
+        self, plan: DayPlan, fixed: list[int], rest: list[int], ceiling: float
+    ) -> DayPlan:
+        """Raise a floor under the hours (``rest``, or every active hour when empty) by
+        bisection, as long as every fixed hour stays fixed."""
+        lifted = rest or self.active
+        lo, hi = min(plan.means[h] for h in lifted), min(ceiling, self.v_max)
+        start = min(lifted)
+        required = [h for h in fixed if h >= start]
+        best = plan
+        for _ in range(LEVEL_STEPS):
+            level = 0.5 * (lo + hi)
+            floor = level + LEVEL_MARGIN
+            targets = {h: (max(self.target, floor) if rest == [] else self.target) for h in fixed}
+            targets.update({h: max(targets.get(h, floor), floor) for h in lifted})
+            got = self.simulate(targets, base=plan, start=start, required=required)
+            if got is not None and min(got.means[h] for h in lifted) >= level:
+                best, lo = got, level
+            else:
+                hi = level
+        return best

@@ -117,3 +117,20 @@ def test_oracle_day_beats_droop_and_respects_the_fleet(ev):
     again = sim.run(oracle, name="oracle").summary
     assert again["violation_hours"] == s["violation_hours"]
     assert again["min"] == pytest.approx(s["min"], abs=1e-9)
+
+
+def test_compare_notes_each_gap_to_the_oracle():
+    from v2gctl.comparison import ComparisonRow, reference_gaps
+
+    def row(name, ev, hours, vmin):
+        return ComparisonRow(name, ev, {"violation_hours": hours, "min": vmin})
+
+    rows = [
+        row("droop", False, 5, 0.9446),
+        row("oracle", False, 3, 0.9449),
+        row("droop", True, 9, 0.9),
+    ]
+    notes = reference_gaps(rows)
+    assert notes == [
+        "Droop (no EV): +2 violation h, Min -0.0003 pu vs the oracle (upper bound: 3 h, Min 0.9449)"
+    ]

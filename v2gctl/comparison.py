@@ -194,7 +194,33 @@ def run_comparison(
             rows.append(row)
             if progress:
                 progress(row)
+    notes.extend(reference_gaps(rows))
     return Comparison(scenario, rows, notes)
+
+
+# -- the oracle as the upper bound (v2gctl.controllers.oracle, docs/oracle.md) --------------
+#: The controller every other row is measured against, where it ran.
+REFERENCE = "oracle"
+
+
+def reference_gaps(rows: Sequence[ComparisonRow]) -> list[str]:
+    """One note per row: its gap to the oracle's row of the same EV setting (upper bound)."""
+    notes = []
+    for ev in (False, True):
+        ref = next((r for r in rows if r.controller == REFERENCE and r.ev_constraints == ev), None)
+        if ref is None or ref.summary is None:
+            continue
+        best = ref.summary
+        for row in rows:
+            if row.ev_constraints != ev or row.summary is None or row is ref:
+                continue
+            s = row.summary
+            notes.append(
+                f"{row.label}: {s['violation_hours'] - best['violation_hours']:+d} violation h, "
+                f"Min {s['min'] - best['min']:+.4f} pu vs the oracle (upper bound: "
+                f"{best['violation_hours']} h, Min {best['min']:.4f})"
+            )
+    return notes
 
 
 def run_prefix(controller: str, ev_constraints: bool) -> str:

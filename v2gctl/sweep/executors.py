@@ -1,0 +1,221 @@
+"""Where sweep tasks run: in this process, in local worker processes, or on a Ray cluster.
+
+Every executor hands each task to :func:`v2gctl.sweep.tasks.run_task` and passes each record
+to ``on_result`` as soon as it is finished, in completion order. Scheduling is the library's
+(``concurrent.futures`` or Ray); nothing here decides which worker runs what. Results do not
+depend on the executor: a task's numbers depend only on its content.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import os
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from typing import Any, Protocol
+
+from v2gctl.errors import ConfigError
+from v2gctl.sweep import EXECUTORS
+from v2gctl.sweep.tasks import (
+    THREAD_ENV,
+    SweepTask,
+    configure_worker,
+    describe_error,
+    run_task,
+    task_record,
+)
+
+OnResult = Callable[[dict[str, Any]], None]
+RAY_HINT = "pip install 'v2gctl[ray]'"
+
+
+class Executor(Protocol):
+    """Runs tasks and reports each record as it finishes."""
+
+    name: str
+    workers: int
+
+    def run(self, tasks: Sequence[SweepTask], on_result: OnResult) -> None: ...
+
+
+class SerialExecutor:
+    """Every task in this process, one after another (``--workers 1``; debugging)."""
+
+    name = "serial"
+    workers = 1
+
+    def run(self, tasks: Sequence[SweepTask], on_result: OnResult) -> None:
+        with _torch_threads_restored():
+            for task in tasks:
+                on_result(run_task(task))
+
+
+@contextlib.contextmanager
+def _torch_threads_restored() -> Iterator[None]:
+    """Tasks pin torch to one thread; give this process its own setting back afterwards."""
+    import sys
+
+    torch = sys.modules.get("torch")
+    before = torch.get_num_threads() if torch is not None else None
+    try:
+        yield
+    finally:
+        torch = sys.modules.get("torch")
+        if torch is not None and before is not None:
+            torch.set_num_threads(before)
+
+
+class LocalExecutor:
+    """``workers`` processes on this machine (``concurrent.futures``), one engine each.
+
+    Workers are started with ``spawn`` (a fresh interpreter: no OpenDSS or torch state copied
+    from this process) and with one thread each for BLAS and torch. Used as a context manager
+    the pool stays up across :meth:`run` calls (the benchmark warms it up once).
+    """
+
+    name = "local"
+
+    def __init__(self, workers: int) -> None:
+        if workers < 1:
+            raise ConfigError(f"--workers {workers} must be at least 1")
+        self.workers = workers
+        self._pool: ProcessPoolExecutor | None = None
+
+    def __enter__(self) -> LocalExecutor:
+        self._open()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _open(self) -> ProcessPoolExecutor:
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(
+                max_workers=self.workers,
+                mp_context=multiprocessing.get_context("spawn"),
+                initializer=configure_worker,
+            )
+        return self._pool
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def run(self, tasks: Sequence[SweepTask], on_result: OnResult) -> None:
+        owned = self._pool is None
+        try:
+            with _environment(THREAD_ENV):  # workers spawn lazily: inherit it at their start
+                pool = self._open()
+                futures: dict[Future[dict[str, Any]], SweepTask] = {
+                    pool.submit(run_task, task): task for task in tasks
+                }
+                pending = set(futures)
+                while pending:
+                    done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    for future in done:
+                        on_result(_record(future, futures[future]))
+        finally:
+            if owned:
+                self.close()
+
+
+def _record(future: Future[dict[str, Any]], task: SweepTask) -> dict[str, Any]:
+    """The task's record, or a failed one when its worker died (out of memory, a crash).
+
+    A dead worker breaks the whole pool: the tasks still pending are recorded as failed too,
+    and a re-run of the sweep runs them again.
+    """
+    try:
+        return future.result()
+    except Exception as exc:
+        return task_record(task, status="failed", error=f"worker failed: {describe_error(exc)}")
+
+
+@contextlib.contextmanager
+def _environment(values: dict[str, str]) -> Iterator[None]:
+    saved = {key: os.environ.get(key) for key in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+
+
+class RayExecutor:
+    """Tasks as Ray remote functions (one CPU each) on a cluster, or on a local Ray instance.
+
+    ``address`` connects to a running cluster (``ray start --head`` there; v2gctl must be
+    installed on every node); without it a private local instance with ``workers`` CPUs is
+    started and shut down afterwards. Ray is imported only here.
+    """
+
+    name = "ray"
+
+    def __init__(self, workers: int, address: str | None = None) -> None:
+        if workers < 1:
+            raise ConfigError(f"--workers {workers} must be at least 1")
+        self.workers = workers
+        self.address = address
+
+    def run(self, tasks: Sequence[SweepTask], on_result: OnResult) -> None:
+        ray = import_ray()
+        started = not ray.is_initialized()
+        if started:
+            options: dict[str, Any] = {
+                "runtime_env": {"env_vars": dict(THREAD_ENV)},
+                "log_to_driver": False,
+            }
+            if self.address:
+                ray.init(address=self.address, **options)
+            else:
+                ray.init(num_cpus=self.workers, include_dashboard=False, **options)
+        try:
+            remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
+            refs = {remote.remote(task): task for task in tasks}
+            pending = list(refs)
+            while pending:
+                done, pending = ray.wait(pending, num_returns=1)
+                for ref in done:
+                    try:
+                        record = ray.get(ref)
+                    except Exception as exc:  # the worker died or the task was lost
+                        record = task_record(
+                            refs[ref], status="failed", error=f"Ray: {describe_error(exc)}"
+                        )
+                    on_result(record)
+        finally:
+            if started:
+                ray.shutdown()
+
+
+def _ray_task(task: SweepTask) -> dict[str, Any]:
+    configure_worker()
+    return run_task(task)
+
+
+def import_ray() -> Any:
+    """The ``ray`` module, or a :class:`ConfigError` that says how to install it."""
+    try:
+        import ray
+    except ImportError:
+        raise ConfigError(f"--executor ray needs Ray, which is not installed: {RAY_HINT}") from None
+    return ray
+
+
+def make_executor(name: str, workers: int | None = None, address: str | None = None) -> Executor:
+    """The executor ``name`` (``local`` or ``ray``); ``local`` with one worker runs serially."""
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if name == "local":
+        if address:
+            raise ConfigError("--address is for --executor ray; the local executor needs none")
+        return SerialExecutor() if workers == 1 else LocalExecutor(workers)
+    if name == "ray":
+        return RayExecutor(workers, address)
+    raise ConfigError(f"executor {name!r} is not known; valid: {', '.join(EXECUTORS)}")

@@ -180,7 +180,8 @@ class RayExecutor:
             refs = {remote.remote(task): task for task in tasks}
             pending = list(refs)
             while pending:
-                done, pending = ray.wait(pending, num_returns=1)
+                # Everything finished within the timeout: one call per batch, not per task.
+                done, pending = ray.wait(pending, num_returns=len(pending), timeout=0.2)
                 for ref in done:
                     try:
                         record = ray.get(ref)

@@ -44,7 +44,7 @@ def main() -> None:
 
 #: Command modules in ``v2gctl.commands``, each defining a click command of the same name.
 #: They are imported at start-up but import nothing heavy until they run.
-COMMANDS = ("simulate", "controllers", "compare", "report", "sweep")
+COMMANDS = ("simulate", "controllers", "train", "compare", "report", "sweep")
 
 
 def _register() -> None:

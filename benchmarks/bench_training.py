@@ -1,0 +1,83 @@
+"""SAC training speed on the feeder env against the same SAC on a null env, in one run.
+
+The null env has the same observation and action spaces and does no work, so the ratio of
+the two speeds is what the feeder costs: ``env share = 1 - ours / null`` of a training step.
+Also prints the env steps each shipped policy needed (from its metadata).
+
+    python benchmarks/bench_training.py [--hubs 890,844,832,830,860] [--steps 1500]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import gymnasium as gym
+import numpy as np
+
+
+class NullEnv(gym.Env):
+    """Same spaces as the feeder env; constant observation, zero reward."""
+
+    def __init__(self, observation_space: gym.Space, action_space: gym.Space, length: int):
+        self.observation_space, self.action_space, self.length = (
+            observation_space,
+            action_space,
+            length,
+        )
+        self._obs = np.ones(observation_space.shape, dtype=np.float32)
+        self._t = 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self._t = 0
+        return self._obs, {}
+
+    def step(self, action):
+        self._t += 1
+        return self._obs, 0.0, False, self._t >= self.length, {"violation": False}
+
+
+def steps_per_second(env: gym.Env, steps: int, threads: int) -> float:
+    import torch
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    torch.set_num_threads(threads)
+    model = SAC("MlpPolicy", DummyVecEnv([lambda: env]), buffer_size=steps + 200,
+                learning_starts=100, seed=0, device="cpu")  # fmt: skip
+    model.learn(200)  # warm up (allocations, first updates)
+    start = time.perf_counter()
+    model.learn(steps, reset_num_timesteps=False)
+    return steps / (time.perf_counter() - start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--hubs", default="890,844,832,830,860")
+    parser.add_argument("--steps", type=int, default=1500)
+    parser.add_argument("--threads", type=int, default=1)
+    args = parser.parse_args()
+
+    from v2gctl.resources import shipped_dir
+    from v2gctl.rl.env import VoltageRegulationEnv
+
+    feeder = VoltageRegulationEnv(hubs=args.hubs)
+    null = NullEnv(feeder.observation_space, feeder.action_space, feeder.episode_length)
+    ours = steps_per_second(feeder, args.steps, args.threads)
+    ref = steps_per_second(null, args.steps, args.threads)
+    print(f"hubs {args.hubs}, {args.steps} steps, torch threads {args.threads}")
+    print(f"feeder env : {ours:7.1f} training steps/s")
+    print(f"null env   : {ref:7.1f} training steps/s")
+    print(f"ratio      : {ours / ref:.3f}  (env share of a training step: {1 - ours / ref:.1%})")
+    for meta_path in sorted(shipped_dir("policies").glob("*.json")):
+        meta = json.loads(meta_path.read_text())
+        print(
+            f"shipped {meta_path.stem}: {meta['steps']} env steps "
+            f"({meta.get('train_wall_s', '?')} s of training when shipped)"
+        )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,38 @@
+"""Observation functions: float32, the node layout kept, the centered map onto the band."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from v2gctl.errors import ConfigError
+from v2gctl.rl.observations import OBSERVATIONS, centered_observation, get_observation
+
+voltages = arrays(np.float64, st.integers(1, 40), elements=st.floats(0.3, 1.3))
+
+
+@given(voltages, st.floats(0.1, 4.0))
+def test_every_observation_is_float32_and_one_entry_per_node(v, lam):
+    for fn in OBSERVATIONS.values():
+        obs = fn(v, lam)
+        assert obs.dtype == np.float32
+        assert obs.shape == v.shape
+
+
+def test_centered_maps_the_band_onto_minus_one_to_one():
+    assert np.allclose(centered_observation(np.array([0.95, 1.0, 1.05]), 1.0), [-1, 0, 1])
+
+
+@given(voltages)
+def test_centered_preserves_the_order_of_voltages(v):
+    obs = centered_observation(v, 1.0)
+    order = np.argsort(v, kind="stable")
+    assert np.all(np.diff(obs[order]) >= 0)
+
+
+def test_unknown_observation_names_the_valid_ones():
+    with pytest.raises(ConfigError, match="centered, paper"):
+        get_observation("pixels")

@@ -1,0 +1,64 @@
+"""Phase 2: a trained SAC policy deployed as a controller (``--controller sac``).
+
+The policy is the one shipped in ``policies/`` for the scenario's feeder and hub set, or
+``--option policy=PATH`` (a ``.json`` or ``.pt`` written by ``v2gctl train --phase1``). The
+observation is built from the hour's idle solve by the same function as in training, and the
+deterministic action (the actor's mean, squashed) is returned. With EV constraints on, the day
+simulation passes these requests through the fleet allocation like any controller's.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from v2gctl.controllers.base import Controller, ControllerContext, Observation
+from v2gctl.controllers.base import raise_unknown_options as _reject
+from v2gctl.errors import ConfigError
+
+
+def find_shipped_policy(feeder: str, hubs: tuple[str, ...]) -> Path:
+    """The shipped policy trained for this feeder master file and hub list (in order)."""
+    from v2gctl.resources import shipped_dir
+    from v2gctl.rl.policy_files import read_metadata
+
+    folder = shipped_dir("policies")
+    offered = []
+    for meta_path in sorted(folder.glob("*.json")):
+        meta = read_metadata(meta_path)
+        offered.append(f"{Path(meta['feeder_master']).name}:{','.join(meta['hubs'])}")
+        if meta["feeder_master"] == Path(feeder).name and tuple(meta["hubs"]) == hubs:
+            return meta_path
+    raise ConfigError(
+        f"no shipped SAC policy for feeder {Path(feeder).name} with hubs {','.join(hubs)}; "
+        f"shipped: {'; '.join(offered) or 'none'} (train one: v2gctl train --phase1 "
+        f"--hubs {','.join(hubs)}, then --option policy=RUN/policy.json)"
+    )
+
+
+class SACController(Controller):
+    """Deterministic SAC actor; options: ``policy=PATH`` (default: the shipped one)."""
+
+    description = "SAC policy (phase 2): shipped for hubs 890 and 890,844,832,830,860"
+
+    def __init__(self, context: ControllerContext, **options: str) -> None:
+        super().__init__(context)
+        _reject(type(self).__name__, options, ("policy",))
+        from v2gctl.rl.policy_files import check_compatible, load_policy
+
+        if "policy" in options:
+            path = Path(options["policy"]).expanduser()
+        else:
+            path = find_shipped_policy(context.feeder, context.hub_buses)
+        self.policy = load_policy(path)
+        check_compatible(
+            self.policy.metadata,
+            feeder=context.feeder,
+            hubs=context.hub_buses,
+            node_names=context.node_names,
+            where=str(path),
+        )
+
+    def act(self, observation: Observation) -> np.ndarray:
+        return self.policy.act(observation.node_voltages_pu, observation.load_multiplier)

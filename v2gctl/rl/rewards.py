@@ -1,0 +1,60 @@
+"""Reward functions, handed to the environment by name (as EV2Gym does).
+
+A reward function maps the node voltages after the action (per unit) to a float. The metric
+that the paper reports is computed from the *hourly feeder mean* of the node voltages, while
+its reward counts each node's violation; ``mean_aware`` adds the mean's violation to the
+paper's reward, so the agent is told about the figure it is judged by.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from v2gctl.errors import ConfigError
+from v2gctl.metrics import V_MAX, V_MIN
+
+#: node voltages after the action (pu) -> reward.
+RewardFn = Callable[[np.ndarray], float]
+
+#: The paper's bonus for a step with every node inside [0.95, 1.05] pu.
+IN_BAND_BONUS = 10.0
+#: The paper's penalty per pu of violation, summed over nodes.
+VIOLATION_WEIGHT = 100.0
+
+
+def violation_sizes(voltages_pu: np.ndarray) -> np.ndarray:
+    """Per node: how far (pu) its voltage lies outside [0.95, 1.05]; 0 inside."""
+    v = np.asarray(voltages_pu, dtype=np.float64)
+    return np.maximum(V_MIN - v, 0.0) + np.maximum(v - V_MAX, 0.0)
+
+
+def paper_reward(voltages_pu: np.ndarray) -> float:
+    """+10 when every node is inside the band, else minus 100 x the sum of the violations."""
+    excess = violation_sizes(voltages_pu)
+    if not excess.any():
+        return IN_BAND_BONUS
+    return -VIOLATION_WEIGHT * float(excess.sum())
+
+
+def mean_aware_reward(voltages_pu: np.ndarray) -> float:
+    """The paper's reward minus 100 x (number of nodes) x the feeder mean's violation.
+
+    The mean term is scaled by the node count so that it weighs like a violation of every node;
+    it is zero whenever the hourly mean is inside the band, so the paper's reward is unchanged
+    there.
+    """
+    v = np.asarray(voltages_pu, dtype=np.float64)
+    mean_excess = float(violation_sizes(np.array([v.mean()]))[0])
+    return paper_reward(v) - VIOLATION_WEIGHT * v.size * mean_excess
+
+
+REWARDS: dict[str, RewardFn] = {"paper": paper_reward, "mean_aware": mean_aware_reward}
+
+
+def get_reward(name: str) -> RewardFn:
+    """The reward function registered as ``name``."""
+    if name not in REWARDS:
+        raise ConfigError(f"unknown reward {name!r}; valid rewards: {', '.join(sorted(REWARDS))}")
+    return REWARDS[name]

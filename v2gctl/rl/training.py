@@ -1,0 +1,344 @@
+"""Phase 1: train SAC on :class:`~v2gctl.rl.env.VoltageRegulationEnv`, in a reproducible run folder.
+
+A run folder (in the style of rl-baselines3-zoo) keeps everything needed to repeat a run::
+
+    RUN/config.json          the full TrainConfig (env options and SAC hyperparameters)
+    RUN/command.txt          the command line as typed, and the canonical command
+    RUN/versions.json        python, torch, stable-baselines3, gymnasium, numpy, opendssdirect
+    RUN/monitor.csv          one row per episode: reward, length, time, violation rate
+    RUN/checkpoints/         sac_<N>_steps.zip + replay buffer, for --resume
+    RUN/model.zip            the final SAC model (no replay buffer)
+    RUN/policy.pt/.json      the deployable actor and its metadata (v2gctl.rl.policy_files)
+    RUN/training_curve.png   episode reward and violation rate against env steps
+
+The same seed, config and torch thread count give bit-identical weights; the thread count is
+fixed (``torch_threads``) and recorded because 1 and 2 threads give different weights.
+"""
+
+from __future__ import annotations
+
+import json
+import shlex
+import sys
+import time
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+from v2gctl.errors import ConfigError
+from v2gctl.hubs import DEFAULT_P_MAX_KW, DEFAULT_Q_MAX_KVAR
+from v2gctl.outputs import write_json
+from v2gctl.rl.env import PAPER_EPISODE_LENGTH, PAPER_LOAD_RANGE
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything that decides a phase-1 run. Defaults are the paper's settings."""
+
+    hubs: tuple[str, ...] = ("890",)
+    feeder: str = "ieee34"
+    steps: int = 20_000
+    seed: int = 0
+    reward: str = "paper"
+    observation: str = "paper"
+    lam_min: float = PAPER_LOAD_RANGE[0]
+    lam_max: float = PAPER_LOAD_RANGE[1]
+    episode_length: int = PAPER_EPISODE_LENGTH
+    p_max_kw: float = DEFAULT_P_MAX_KW
+    q_max_kvar: float = DEFAULT_Q_MAX_KVAR
+    hub_vminpu: float = 0.9
+    #: SAC (paper): actor and critics 2x256 ReLU, lr 3e-4, batch 256, gamma 0.99, buffer 1e6.
+    learning_rate: float = 3e-4
+    batch_size: int = 256
+    gamma: float = 0.99
+    buffer_size: int = 1_000_000
+    net_arch: tuple[int, ...] = (256, 256)
+    tau: float = 0.005
+    learning_starts: int = 100
+    train_freq: int = 1
+    gradient_steps: int = 1
+    torch_threads: int = 1
+    checkpoint_every: int = 5_000
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        checks = {
+            "steps": self.steps >= 1,
+            "batch_size": self.batch_size >= 1,
+            "buffer_size": self.buffer_size >= 1,
+            "torch_threads": 1 <= self.torch_threads <= 64,
+            "checkpoint_every": self.checkpoint_every >= 1,
+            "learning_rate": self.learning_rate > 0,
+            "gamma": 0.0 <= self.gamma <= 1.0,
+            "train_freq": self.train_freq >= 1,
+            "gradient_steps": self.gradient_steps >= 1,
+        }
+        for name, ok in checks.items():
+            if not ok:
+                raise ConfigError(f"training option {name}={getattr(self, name)!r} is out of range")
+
+    @property
+    def effective_buffer_size(self) -> int:
+        """The buffer holds every transition of the run: a larger one only costs memory."""
+        return min(self.buffer_size, self.steps)
+
+    def env_kwargs(self) -> dict[str, Any]:
+        return {
+            "feeder": self.feeder,
+            "hubs": self.hubs,
+            "load_multiplier_range": (self.lam_min, self.lam_max),
+            "episode_length": self.episode_length,
+            "reward": self.reward,
+            "observation": self.observation,
+            "p_max_kw": self.p_max_kw,
+            "q_max_kvar": self.q_max_kvar,
+            "hub_vminpu": self.hub_vminpu,
+        }
+
+    def as_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["hubs"], d["net_arch"] = list(self.hubs), list(self.net_arch)
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
+        known = {f.name for f in fields(cls)}
+        kw = {k: v for k, v in data.items() if k in known}
+        kw["hubs"] = tuple(kw.get("hubs", cls.hubs))
+        kw["net_arch"] = tuple(kw.get("net_arch", cls.net_arch))
+        return cls(**kw)
+
+    def command(self) -> str:
+        """The canonical ``v2gctl train`` command that reproduces this config."""
+        default = TrainConfig()
+        parts = ["v2gctl", "train", "--phase1", "--hubs", ",".join(self.hubs)]
+        for f in fields(self):
+            if f.name in ("hubs", "extra", "net_arch"):
+                continue
+            value = getattr(self, f.name)
+            if f.name in ("steps", "seed", "torch_threads") or value != getattr(default, f.name):
+                parts += [f"--{f.name.replace('_', '-')}", str(value)]
+        if self.net_arch != default.net_arch:
+            parts += ["--net-arch", ",".join(str(n) for n in self.net_arch)]
+        return shlex.join(parts)
+
+
+def hyperparameters(config: TrainConfig) -> dict[str, Any]:
+    return {
+        "algorithm": "SAC",
+        "learning_rate": config.learning_rate,
+        "batch_size": config.batch_size,
+        "gamma": config.gamma,
+        "buffer_size": config.buffer_size,
+        "effective_buffer_size": config.effective_buffer_size,
+        "net_arch": list(config.net_arch),
+        "activation": "ReLU",
+        "tau": config.tau,
+        "learning_starts": config.learning_starts,
+        "train_freq": config.train_freq,
+        "gradient_steps": config.gradient_steps,
+        "ent_coef": "auto",
+        "torch_threads": config.torch_threads,
+    }
+
+
+def _progress_callback(total: int, enabled: bool) -> Any:
+    """A tqdm bar on stderr with the recent mean reward and violation rate."""
+    from collections import deque
+
+    from stable_baselines3.common.callbacks import BaseCallback
+    from tqdm import tqdm
+
+    class Progress(BaseCallback):
+        def _on_training_start(self) -> None:
+            self.rewards: deque[float] = deque(maxlen=1000)
+            self.violations: deque[bool] = deque(maxlen=1000)
+            self.bar = tqdm(
+                total=total,
+                initial=self.model.num_timesteps,
+                file=sys.stderr,
+                disable=not enabled,
+                mininterval=2.0,
+                unit="step",
+                desc="SAC",
+            )
+
+        def _on_step(self) -> bool:
+            self.rewards.extend(float(r) for r in self.locals["rewards"])
+            self.violations.extend(bool(i["violation"]) for i in self.locals["infos"])
+            self.bar.update(len(self.locals["rewards"]))
+            if self.n_calls % 100 == 0:
+                mean_r = sum(self.rewards) / len(self.rewards)
+                rate = sum(self.violations) / len(self.violations)
+                self.bar.set_postfix(reward=f"{mean_r:.1f}", violations=f"{rate:.1%}")
+            return True
+
+        def _on_training_end(self) -> None:
+            self.bar.close()
+
+    return Progress()
+
+
+def _latest_checkpoint(run: Path) -> tuple[Path, Path | None]:
+    folder = run / "checkpoints"
+    found = sorted(folder.glob("sac_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1]))
+    if not found:
+        raise ConfigError(f"--resume {run}: no checkpoint in {folder}")
+    steps = found[-1].stem.split("_")[1]
+    buffer = folder / f"sac_replay_buffer_{steps}_steps.pkl"
+    return found[-1], buffer if buffer.is_file() else None
+
+
+def _make_vec_env(config: TrainConfig, run: Path, append: bool) -> Any:
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from v2gctl.rl.env import VoltageRegulationEnv
+
+    def factory() -> Any:
+        env = VoltageRegulationEnv(**config.env_kwargs())
+        return Monitor(
+            env, str(run), info_keywords=("violation_rate",), override_existing=not append
+        )
+
+    return DummyVecEnv([factory])
+
+
+@dataclass
+class TrainResult:
+    run: Path
+    policy: Path
+    steps: int
+    wall_s: float
+    steps_per_s: float
+
+
+def train(
+    config: TrainConfig,
+    run: Path,
+    *,
+    resume: bool = False,
+    progress: bool = True,
+    argv: list[str] | None = None,
+) -> TrainResult:
+    """Train (or resume) a phase-1 run in folder ``run``; see the module docstring."""
+    import torch
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+
+    from v2gctl.rl.policy_files import library_versions, save_policy
+
+    torch.set_num_threads(config.torch_threads)
+    run.mkdir(parents=True, exist_ok=True)
+    if not resume:
+        write_json(run / "config.json", config.as_dict())
+        write_json(run / "versions.json", library_versions())
+    typed = shlex.join(["v2gctl", *(argv if argv is not None else sys.argv[1:])])
+    with open(run / "command.txt", "a", encoding="utf-8") as fh:
+        fh.write(f"typed:     {typed}\ncanonical: {config.command()}\n")
+    env = _make_vec_env(config, run, append=resume)
+    if resume:
+        checkpoint, buffer = _latest_checkpoint(run)
+        model = SAC.load(checkpoint, env=env, device="cpu")
+        if buffer is not None:
+            model.load_replay_buffer(buffer)
+    else:
+        model = SAC(
+            "MlpPolicy",
+            env,
+            learning_rate=config.learning_rate,
+            buffer_size=config.effective_buffer_size,
+            learning_starts=config.learning_starts,
+            batch_size=config.batch_size,
+            tau=config.tau,
+            gamma=config.gamma,
+            train_freq=config.train_freq,
+            gradient_steps=config.gradient_steps,
+            policy_kwargs={"net_arch": list(config.net_arch)},
+            seed=config.seed,
+            device="cpu",
+            verbose=0,
+        )
+    remaining = config.steps - model.num_timesteps
+    checkpoints = CheckpointCallback(
+        save_freq=config.checkpoint_every,
+        save_path=str(run / "checkpoints"),
+        name_prefix="sac",
+        save_replay_buffer=True,
+    )
+    start = time.perf_counter()
+    if remaining > 0:
+        model.learn(
+            total_timesteps=remaining,
+            callback=CallbackList([checkpoints, _progress_callback(config.steps, progress)]),
+            reset_num_timesteps=False,
+        )
+    wall = time.perf_counter() - start
+    model.save(run / "model.zip", exclude=["replay_buffer"])
+    probe = env.envs[0].unwrapped
+    metadata = {
+        "feeder": config.feeder,
+        "feeder_master": str(probe.feeder_path.name),
+        "hubs": list(config.hubs),
+        "p_max_kw": config.p_max_kw,
+        "q_max_kvar": config.q_max_kvar,
+        "hub_vminpu": config.hub_vminpu,
+        "observation": config.observation,
+        "observation_size": int(probe.observation_space.shape[0]),
+        "node_names": list(probe.node_names),
+        "action_layout": [f"{c}@{b}" for b in config.hubs for c in ("a_p", "a_q")],
+        "reward": config.reward,
+        "load_multiplier_range": [config.lam_min, config.lam_max],
+        "episode_length": config.episode_length,
+        "steps": int(model.num_timesteps),
+        "seed": config.seed,
+        "hyperparameters": hyperparameters(config),
+        "versions": library_versions(),
+        "command": config.command(),
+        "resumed": resume,
+        "train_wall_s": round(wall, 1),
+    }
+    policy_json = save_policy(model, run / "policy", metadata)[1]
+    write_training_curve(run / "monitor.csv", run / "training_curve.png")
+    done = max(remaining, 0)
+    return TrainResult(run, policy_json, int(model.num_timesteps), wall, done / max(wall, 1e-9))
+
+
+def read_monitor(path: Path) -> Any:
+    import pandas as pd
+
+    return pd.read_csv(path, skiprows=1)
+
+
+def write_training_curve(monitor_csv: Path, figure: Path) -> None:
+    """Episode reward and violation rate against env steps (matplotlib object API, Agg)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    data = read_monitor(monitor_csv)
+    fig = Figure(figsize=(7, 4.5), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax_r, ax_v = fig.subplots(2, 1, sharex=True)
+    steps = data["l"].cumsum()
+    window = max(1, min(10, len(data)))
+    ax_r.plot(steps, data["r"], lw=0.6, alpha=0.4, label="episode")
+    ax_r.plot(steps, data["r"].rolling(window, min_periods=1).mean(), lw=1.5, label="mean")
+    ax_r.set_ylabel("episode reward")
+    ax_r.legend(loc="lower right")
+    ax_v.plot(steps, 100 * data["violation_rate"], lw=0.6, alpha=0.4)
+    ax_v.plot(steps, 100 * data["violation_rate"].rolling(window, min_periods=1).mean(), lw=1.5)
+    ax_v.set_ylabel("steps with a violation, %")
+    ax_v.set_xlabel("environment steps")
+    fig.suptitle("SAC phase 1: training curve")
+    figure.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(figure, dpi=120)
+
+
+def load_run_config(run: Path) -> TrainConfig:
+    path = run / "config.json"
+    if not path.is_file():
+        raise ConfigError(f"--resume {run}: {path.name} is missing (not a training run folder)")
+    return TrainConfig.from_dict(json.loads(path.read_text(encoding="utf-8")))
+
+
+__all__ = ["TrainConfig", "TrainResult", "load_run_config", "train"]

@@ -4,7 +4,7 @@ The null env has the same observation and action spaces and does no work, so the
 the two speeds is what the feeder costs: ``env share = 1 - ours / null`` of a training step.
 Also prints the env steps each shipped policy needed (from its metadata).
 
-    python benchmarks/bench_training.py [--hubs 890,844,832,830,860] [--steps 1500]
+    python benchmarks/bench_training.py [--hubs 890,844,832,830,860] [--steps 1000]
 """
 
 from __future__ import annotations
@@ -39,24 +39,32 @@ class NullEnv(gym.Env):
         return self._obs, 0.0, False, self._t >= self.length, {"violation": False}
 
 
-def steps_per_second(env: gym.Env, steps: int, threads: int) -> float:
-    import torch
+def make_model(env: gym.Env, steps: int) -> object:
     from stable_baselines3 import SAC
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    torch.set_num_threads(threads)
-    model = SAC("MlpPolicy", DummyVecEnv([lambda: env]), buffer_size=steps + 200,
+    model = SAC("MlpPolicy", DummyVecEnv([lambda: env]), buffer_size=steps + 300,
                 learning_starts=100, seed=0, device="cpu")  # fmt: skip
-    model.learn(200)  # warm up (allocations, first updates)
-    start = time.perf_counter()
-    model.learn(steps, reset_num_timesteps=False)
-    return steps / (time.perf_counter() - start)
+    model.learn(200)  # warm up: allocations and the first updates
+    return model
+
+
+def interleaved_rates(envs: list[gym.Env], steps: int, rounds: int) -> list[float]:
+    """Steps/s of each env's SAC, measured in alternating chunks so load changes hit all."""
+    models = [make_model(env, steps) for env in envs]
+    spent = [0.0] * len(envs)
+    for _ in range(rounds):
+        for i, model in enumerate(models):
+            start = time.perf_counter()
+            model.learn(steps // rounds, reset_num_timesteps=False)
+            spent[i] += time.perf_counter() - start
+    return [(steps // rounds) * rounds / t for t in spent]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--hubs", default="890,844,832,830,860")
-    parser.add_argument("--steps", type=int, default=1500)
+    parser.add_argument("--steps", type=int, default=1000)
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
 
@@ -65,8 +73,10 @@ def main() -> None:
 
     feeder = VoltageRegulationEnv(hubs=args.hubs)
     null = NullEnv(feeder.observation_space, feeder.action_space, feeder.episode_length)
-    ours = steps_per_second(feeder, args.steps, args.threads)
-    ref = steps_per_second(null, args.steps, args.threads)
+    import torch
+
+    torch.set_num_threads(args.threads)
+    ours, ref = interleaved_rates([feeder, null], args.steps, rounds=5)
     print(f"hubs {args.hubs}, {args.steps} steps, torch threads {args.threads}")
     print(f"feeder env : {ours:7.1f} training steps/s")
     print(f"null env   : {ref:7.1f} training steps/s")

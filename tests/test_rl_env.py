@@ -83,6 +83,21 @@ def test_same_seed_same_episode():
     assert rollout() == rollout()
 
 
+def test_rated_hubs_deliver_the_request_up_to_their_rating(env_one):
+    env_one.reset(seed=5)
+    info = env_one.step(np.array([0.5, -0.25], dtype=np.float32))[4]
+    assert np.allclose(info["p_set_kw"], [250.0]) and np.allclose(info["q_set_kvar"], [-100.0])
+
+
+def test_fleet_limits_what_the_hubs_deliver():
+    """With a fleet, discharging at full request for hours empties it: delivery falls short."""
+    env = VoltageRegulationEnv(hubs="890", fleet="default", episode_length=40)
+    env.reset(seed=0)
+    delivered = [env.step(np.ones(2, dtype=np.float32))[4]["p_set_kw"][0] for _ in range(40)]
+    assert all(0.0 <= p <= 500.0 + 1e-9 for p in delivered)
+    assert delivered[-1] < delivered[0]
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [

@@ -166,6 +166,8 @@ class VoltageRegulationEnv(gym.Env):
             "feeder_mean_pu": float(v.mean()),
             "node_min_pu": float(v.min()),
             "solve_failed": solve_failed,
+            "p_set_kw": dispatch.p_kw.copy(),
+            "q_set_kvar": dispatch.q_kvar.copy(),
             "violation_rate": self._violations / self._t,
         }
         truncated = self._t >= self.episode_length

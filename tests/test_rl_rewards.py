@@ -9,7 +9,13 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from v2gctl.errors import ConfigError
-from v2gctl.rl.rewards import get_reward, mean_aware_reward, paper_reward, violation_sizes
+from v2gctl.rl.rewards import (
+    energy_aware_reward,
+    get_reward,
+    mean_aware_reward,
+    paper_reward,
+    violation_sizes,
+)
 
 voltages = arrays(np.float64, st.integers(1, 40), elements=st.floats(0.3, 1.3))
 
@@ -47,5 +53,14 @@ def test_raising_every_node_towards_the_band_raises_the_reward(v0, dv):
 
 
 def test_unknown_reward_names_the_valid_ones():
-    with pytest.raises(ConfigError, match="mean_aware, paper"):
+    with pytest.raises(ConfigError, match="energy_aware, mean_aware, paper"):
         get_reward("nope")
+
+
+@given(voltages, st.floats(0, 1), st.floats(-1, 1))
+def test_energy_aware_charges_active_power_only(v, p, q):
+    idle = energy_aware_reward(v, np.zeros((2, 2)))
+    assert idle == pytest.approx(mean_aware_reward(v))
+    vars_only = energy_aware_reward(v, np.array([[0.0, q], [0.0, q]]))
+    assert vars_only == pytest.approx(idle)
+    assert energy_aware_reward(v, np.array([[p, q], [-p, q]])) == pytest.approx(idle - 10 * p)

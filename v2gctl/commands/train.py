@@ -16,7 +16,9 @@ from v2gctl.cli_options import FORMATS
 @click.option("--feeder", default="ieee34", show_default=True, help="Feeder name or master path.")
 @click.option("--steps", type=int, default=20_000, show_default=True, help="Total env steps.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of SAC and the env.")
-@click.option("--reward", default="paper", show_default=True, help="paper or mean_aware.")
+@click.option(
+    "--reward", default="paper", show_default=True, help="paper, mean_aware or energy_aware."
+)
 @click.option("--observation", default="paper", show_default=True, help="paper or centered.")
 @click.option("--lam-min", type=float, default=0.1, show_default=True, help="Lowest λ drawn.")
 @click.option("--lam-max", type=float, default=4.0, show_default=True, help="Highest λ drawn.")

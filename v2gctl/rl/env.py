@@ -156,7 +156,8 @@ class VoltageRegulationEnv(gym.Env):
             # The engine is left usable with idle hubs; score the step as if nothing was done.
             solve_failed, v = True, self._v_idle
         self.supply.commit(dispatch, 1.0)
-        reward = float(self.reward_fn(v))
+        delivered = np.column_stack([dispatch.p_kw / self.p_max, dispatch.q_kvar / self.q_max])
+        reward = float(self.reward_fn(v, delivered))
         violated = bool(violation_sizes(v).any())
         self._t += 1
         self._violations += violated

@@ -1,9 +1,12 @@
 """Reward functions, handed to the environment by name (as EV2Gym does).
 
-A reward function maps the node voltages after the action (per unit) to a float. The metric
-that the paper reports is computed from the *hourly feeder mean* of the node voltages, while
-its reward counts each node's violation; ``mean_aware`` adds the mean's violation to the
-paper's reward, so the agent is told about the figure it is judged by.
+A reward function maps the node voltages after the action (per unit) and the delivered
+action (per hub ``P/P_max, Q/Q_max``) to a float. The metric that the paper reports is computed
+from the *hourly feeder mean* of the node voltages, while its reward counts each node's
+violation; ``mean_aware`` adds the mean's violation to the paper's reward, so the agent is told
+about the figure it is judged by. ``energy_aware`` also charges for battery power (|P|; reactive
+power costs the batteries nothing), so the agent prefers vars and spends an EV fleet's energy
+where it buys the most voltage.
 """
 
 from __future__ import annotations
@@ -15,13 +18,15 @@ import numpy as np
 from v2gctl.errors import ConfigError
 from v2gctl.metrics import V_MAX, V_MIN
 
-#: node voltages after the action (pu) -> reward.
-RewardFn = Callable[[np.ndarray], float]
+#: (node voltages after the action in pu, delivered action (n_hubs, 2) or None) -> reward.
+RewardFn = Callable[[np.ndarray, np.ndarray | None], float]
 
 #: The paper's bonus for a step with every node inside [0.95, 1.05] pu.
 IN_BAND_BONUS = 10.0
 #: The paper's penalty per pu of violation, summed over nodes.
 VIOLATION_WEIGHT = 100.0
+#: ``energy_aware``: cost of one hub at full active power for a step (one in-band step earns 10).
+ENERGY_WEIGHT = 5.0
 
 
 def violation_sizes(voltages_pu: np.ndarray) -> np.ndarray:
@@ -30,7 +35,7 @@ def violation_sizes(voltages_pu: np.ndarray) -> np.ndarray:
     return np.maximum(V_MIN - v, 0.0) + np.maximum(v - V_MAX, 0.0)
 
 
-def paper_reward(voltages_pu: np.ndarray) -> float:
+def paper_reward(voltages_pu: np.ndarray, action: np.ndarray | None = None) -> float:
     """+10 when every node is inside the band, else minus 100 x the sum of the violations."""
     excess = violation_sizes(voltages_pu)
     if not excess.any():
@@ -38,7 +43,7 @@ def paper_reward(voltages_pu: np.ndarray) -> float:
     return -VIOLATION_WEIGHT * float(excess.sum())
 
 
-def mean_aware_reward(voltages_pu: np.ndarray) -> float:
+def mean_aware_reward(voltages_pu: np.ndarray, action: np.ndarray | None = None) -> float:
     """The paper's reward minus 100 x (number of nodes) x the feeder mean's violation.
 
     The mean term is scaled by the node count so that it weighs like a violation of every node;
@@ -50,7 +55,17 @@ def mean_aware_reward(voltages_pu: np.ndarray) -> float:
     return paper_reward(v) - VIOLATION_WEIGHT * v.size * mean_excess
 
 
-REWARDS: dict[str, RewardFn] = {"paper": paper_reward, "mean_aware": mean_aware_reward}
+def energy_aware_reward(voltages_pu: np.ndarray, action: np.ndarray | None = None) -> float:
+    """``mean_aware`` minus 5 x the sum over hubs of |P| / P_max (battery power used)."""
+    used = 0.0 if action is None else float(np.abs(np.asarray(action)[:, 0]).sum())
+    return mean_aware_reward(voltages_pu) - ENERGY_WEIGHT * used
+
+
+REWARDS: dict[str, RewardFn] = {
+    "paper": paper_reward,
+    "mean_aware": mean_aware_reward,
+    "energy_aware": energy_aware_reward,
+}
 
 
 def get_reward(name: str) -> RewardFn:

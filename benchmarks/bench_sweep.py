@@ -82,9 +82,9 @@ def main() -> None:
         print(f"{n} worker(s): {seconds:.2f} s, {len(tasks) / seconds:.1f} tasks/s")
     ratio = best[1] / best[args.workers]
     print(f"throughput {args.workers} workers / 1 worker: {ratio:.2f}x (target >= 1.7x)")
-    print(
-        f"same ratio for a busy loop (the machine's spare capacity): {capacity(args.workers):.2f}x"
-    )
+    spare = capacity(args.workers)
+    print(f"same ratio for a busy loop (the machine's spare capacity): {spare:.2f}x")
+    print(f"sweep ratio / busy-loop ratio: {ratio / spare:.2f} (1.0: the sweep scales as well)")
 
 
 if __name__ == "__main__":

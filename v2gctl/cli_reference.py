@@ -19,7 +19,11 @@ TARGET = Path("docs/cli.md")
 
 def _help(command: click.Command, path: list[str]) -> str:
     ctx = click.Context(
-        command, info_name=" ".join(path), terminal_width=100, max_content_width=100
+        command,
+        info_name=" ".join(path),
+        terminal_width=100,
+        max_content_width=100,
+        help_option_names=["-h", "--help"],  # as main's context_settings
     )
     return command.get_help(ctx)
 

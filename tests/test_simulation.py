@@ -85,3 +85,13 @@ def test_two_simulators_give_identical_days():
         days.append(sim.run(FullOutput(sim.context())))
     assert days[0].hourly.equals(days[1].hourly)
     assert days[0].voltages.equals(days[1].voltages)
+
+
+def test_a_reused_simulator_gives_a_fresh_simulators_numbers():
+    scenario = Scenario(hubs=PAPER_FIVE, profile="aggressive", ev_constraints=False)
+    reused = DaySimulator(scenario)
+    reused.run(reused.make_controller("droop"))  # leaves the engine in another state
+    again = reused.run(FullOutput(reused.context()))
+    fresh_sim = DaySimulator(scenario)
+    fresh = fresh_sim.run(FullOutput(fresh_sim.context()))
+    assert np.array_equal(again.voltage_matrix, fresh.voltage_matrix)

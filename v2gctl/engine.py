@@ -167,6 +167,16 @@ class FeederEngine:
         self._setpoints = np.zeros_like(self._setpoints)
         self._build()
 
+    def flat_start(self) -> None:
+        """Make the next solve start from OpenDSS's initial (flat) state, as after a compile.
+
+        OpenDSS's ``init`` costs microseconds where :meth:`recompile` costs milliseconds, and
+        the next solve is bit-identical to a freshly compiled engine's (tested), so a day's
+        numbers do not depend on what the engine solved before it.
+        """
+        self._command("init")
+        self._last_v = None
+
     @property
     def hub_buses(self) -> tuple[str, ...]:
         return self._hub_buses

@@ -160,6 +160,8 @@ class DaySimulator:
         seed = self.scenario.seed
         controller.reset(seed)
         self.supply.reset(seed)
+        # Every day starts from the flat state, so it does not depend on earlier runs.
+        self.engine.flat_start()
         engine, profile, n_hubs = self.engine, self.profile, len(self.hubs)
         zeros = np.zeros(n_hubs)
         n_hours = len(profile.load_multiplier)

@@ -5,9 +5,9 @@ A task's id is a hash of its content, so the same task gets the same id in every
 re-run skips what is finished. :func:`run_task` is what every executor calls, in this process
 or a worker: it never raises, a failure comes back as a record with its error. Each worker
 process keeps a few :class:`~v2gctl.simulation.DaySimulator` objects (one OpenDSS engine each)
-keyed by the scenario up to its seed, and recompiles the engine before every day: OpenDSS
-warm-starts each solve from the last, so without that the numbers would depend on which tasks
-a worker happened to run before, and executors would disagree in the last digits.
+keyed by the scenario up to its seed; every day starts from OpenDSS's flat state
+(``DaySimulator.run`` calls ``FeederEngine.flat_start``), so the numbers do not depend on which
+tasks a worker happened to run before, and executors agree to the last digit.
 """
 
 from __future__ import annotations
@@ -113,9 +113,8 @@ def _simulator(task: SweepTask) -> DaySimulator:
         if task.fleet_size is not None and task.scenario.ev_constraints:
             sim.supply = _resized_fleet(sim, task.fleet_size)
     else:
-        # Only the seed differs: run() resets the supply and the controller with it.
+        # Only the seed differs: run() resets the supply, the controller and the engine state.
         sim.scenario = task.scenario
-        sim.engine.recompile()
     _SIMULATORS[key] = sim
     while len(_SIMULATORS) > CACHE_SIZE:
         _SIMULATORS.popitem(last=False)

@@ -88,3 +88,22 @@ def test_shipped_policy_day_is_deterministic():
     a = sim.run(sim.make_controller("sac"), name="sac").hourly["a_p"].to_numpy()
     b = sim.run(sim.make_controller("sac"), name="sac").hourly["a_p"].to_numpy()
     assert np.array_equal(a, b)
+
+
+def _day(hubs: tuple[str, ...], profile: str, controller: str) -> dict:
+    sim = DaySimulator(Scenario(hubs=hubs, profile=profile, ev_constraints=False))
+    return sim.run(sim.make_controller(controller), name=controller).summary
+
+
+@pytest.mark.slow
+def test_shipped_five_hub_policy_is_no_worse_than_droop_on_the_aggressive_day():
+    sac, droop = _day(FIVE, "aggressive", "sac"), _day(FIVE, "aggressive", "droop")
+    assert sac["violation_hours"] <= droop["violation_hours"]
+    assert sac["min"] >= droop["min"]
+
+
+@pytest.mark.slow
+def test_shipped_one_hub_policy_matches_droop_on_the_aggressive_day():
+    sac, droop = _day(("890",), "aggressive", "sac"), _day(("890",), "aggressive", "droop")
+    assert sac["mean"] == pytest.approx(droop["mean"], abs=0.005)
+    assert sac["min"] == pytest.approx(droop["min"], abs=0.005)

@@ -6,11 +6,11 @@ them), a unit and an allowed range; an error names the file, the field and that 
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
+from v2gctl.config_files import read_toml
 from v2gctl.errors import ConfigError
 from v2gctl.resources import resolve_data_file
 
@@ -100,13 +100,7 @@ _INTS = {"evs_per_hub", "cells_series"}
 def load_fleet(name_or_path: str | Path) -> FleetConfig:
     """Read and validate a fleet: a shipped name (``default``) or a TOML path."""
     path = resolve_data_file("fleets", name_or_path, ".toml")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"fleet {path}: cannot be read ({exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"fleet {path}: not valid TOML ({exc})") from None
-    return parse_fleet(data, source=str(path))
+    return parse_fleet(read_toml(path, "fleet"), source=str(path))
 
 
 def parse_fleet(data: dict[str, Any], *, source: str = "<fleet>") -> FleetConfig:

@@ -25,12 +25,12 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
-import tomllib
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from v2gctl.config_files import read_toml
 from v2gctl.errors import ConfigError
 from v2gctl.hubs import DEFAULT_P_MAX_KW, DEFAULT_Q_MAX_KVAR
 
@@ -282,13 +282,7 @@ def _options_table(where: str, table: object) -> dict[str, dict[str, str]]:
 def load_grid(path: str | Path) -> SweepGrid:
     """Read and validate a TOML grid; relative data paths are taken from the file's folder."""
     path = Path(path).expanduser()
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"grid {path}: cannot be read ({exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"grid {path}: not valid TOML ({exc})") from None
-    return parse_grid(data, source=f"grid {path}", base=path.parent)
+    return parse_grid(read_toml(path, "grid"), source=f"grid {path}", base=path.parent)
 
 
 def parse_grid(data: Mapping[str, Any], *, source: str, base: Path | None = None) -> SweepGrid:

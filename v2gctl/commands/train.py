@@ -44,7 +44,12 @@ from v2gctl.cli_options import FORMATS
 )
 @click.option("--checkpoint-every", type=int, default=5_000, show_default=True)
 @click.option("--output", type=click.Path(), help="Run folder (default v2gctl-runs/train/...).")
-@click.option("--resume", is_flag=True, help="Continue the run in --output from its checkpoint.")
+@click.option(
+    "--resume",
+    is_flag=True,
+    help="Continue the run in --output from its last checkpoint, with its config.json "
+    "(only a larger --steps is taken from the command line).",
+)
 @click.option("--force", is_flag=True, help="Train afresh into a non-empty --output folder.")
 @click.option("--progress/--no-progress", default=True, help="Progress bar on stderr.")
 @click.option("--format", "fmt", type=click.Choice(FORMATS), default="table", show_default=True)

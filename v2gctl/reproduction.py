@@ -224,9 +224,12 @@ def render(results: dict[tuple[str, str], Comparison], root: Path) -> str:
         "with our runs with EV constraints off.",
         "",
     ]
-    notes = sorted({n for c in results.values() for n in c.notes})
+    notes = []
+    for (table, profile), comparison in sorted(results.items()):
+        hubs = ",".join(HUB_SETS[table])
+        notes += [f"- Table {table} (hubs {hubs}), {profile}: {n}" for n in comparison.notes]
     if notes:
-        head += ["Notes from the runs:", "", *[f"- {n}" for n in notes], ""]
+        head += ["Notes from the runs (each controller's gap to the oracle):", "", *notes, ""]
     body = tables_section(results) + extra_rows_section(results) + calibration_section(root)
     return "\n".join(head + body).rstrip() + "\n"
 

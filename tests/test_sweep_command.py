@@ -68,20 +68,19 @@ def test_sweep_from_a_grid_file_as_csv_and_table(tmp_path):
 def test_sweep_records_failures_and_goes_on(tmp_path):
     out = tmp_path / "sweep"
     result = run(
-        "--controllers none,droop --ev-constraints off --option droop.no_such_option=1 "
+        "--controllers none,sac --hubs 844 --ev-constraints off "
         f"--workers 1 --output {out} --format json"
-    )
+    )  # no SAC policy is shipped for hub 844: that task fails (a bad option fails up front)
     assert result.exit_code == 0, result.output
     assert json.loads(result.stdout)["failed"] == 1
-    assert "no_such_option" in result.stderr and "1 task(s) failed" in result.stderr
+    assert "no shipped SAC policy" in result.stderr and "1 task(s) failed" in result.stderr
     frame = results.load_sweep(out).set_index("controller")
-    assert frame.loc["droop", "status"] == "failed" and frame.loc["none", "status"] == "ok"
+    assert frame.loc["sac", "status"] == "failed" and frame.loc["none", "status"] == "ok"
 
 
 def test_sweep_exit_codes(tmp_path):
     every_failed = run(
-        "--controllers droop --ev-constraints off --option droop.x=1 --workers 1 "
-        f"--output {tmp_path / 'a'}"
+        f"--controllers sac --hubs 844 --ev-constraints off --workers 1 --output {tmp_path / 'a'}"
     )
     assert every_failed.exit_code == 4 and "every task of the sweep failed" in every_failed.stderr
     bad = run(["--seeds", "9-1", "--output", str(tmp_path / "b")])

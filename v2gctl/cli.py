@@ -9,7 +9,7 @@ decoration to stderr. Errors are one line on stderr with a documented exit code
 from __future__ import annotations
 
 import sys
-from typing import Any
+from typing import Any, NoReturn
 
 import click
 
@@ -20,6 +20,12 @@ from v2gctl.errors import V2GError
 class V2GGroup(click.Group):
     """A click group that turns :class:`V2GError` into a one-line message and an exit code."""
 
+    def make_context(self, *args: Any, **kwargs: Any) -> click.Context:
+        try:
+            return super().make_context(*args, **kwargs)
+        except click.UsageError as exc:
+            _usage_error(exc)
+
     def invoke(self, ctx: click.Context) -> Any:
         debug = "--debug" in sys.argv[1:]
         try:
@@ -27,13 +33,34 @@ class V2GGroup(click.Group):
         except V2GError as exc:
             if debug:
                 raise
-            click.echo(f"v2gctl: error: {exc}", err=True)
+            click.echo(f"v2gctl: error: {one_line(str(exc))}", err=True)
+            ctx.exit(exc.exit_code)
+        except click.UsageError as exc:
+            # click's own form is three lines (usage, hint, error); ours is one, like the rest.
+            where = exc.ctx.command_path if exc.ctx is not None else "v2gctl"
+            click.echo(
+                f"v2gctl: error: {one_line(exc.format_message())} (see {where} --help)", err=True
+            )
             ctx.exit(exc.exit_code)
         except KeyboardInterrupt:
             if debug:
                 raise
             click.echo("v2gctl: interrupted", err=True)
             ctx.exit(130)
+
+
+def one_line(message: str) -> str:
+    """The message on one line: OpenDSS and other libraries put newlines in theirs."""
+    return " ".join(part.strip() for part in message.splitlines() if part.strip())
+
+
+def _usage_error(exc: click.UsageError) -> NoReturn:
+    """click's form is three lines (usage, hint, error); ours is one, like every other error."""
+    if isinstance(exc, click.exceptions.NoArgsIsHelpError):
+        raise exc  # no arguments at all: click prints the help
+    where = exc.ctx.command_path if exc.ctx is not None else "v2gctl"
+    click.echo(f"v2gctl: error: {one_line(exc.format_message())} (see {where} --help)", err=True)
+    sys.exit(exc.exit_code)
 
 
 @click.group(cls=V2GGroup, context_settings={"help_option_names": ["-h", "--help"]})

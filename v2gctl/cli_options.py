@@ -75,7 +75,13 @@ def scenario_options(func: Callable[..., Any]) -> Callable[..., Any]:
             show_default=True,
             help="Fleet file: a shipped name or a TOML path.",
         ),
-        click.option("--seed", type=int, default=0, show_default=True, help="Random seed."),
+        click.option(
+            "--seed",
+            type=click.IntRange(min=0),
+            default=0,
+            show_default=True,
+            help="Random seed: the same seed gives byte-identical result files.",
+        ),
     ]
     for option in reversed(options):
         func = option(func)
@@ -118,3 +124,14 @@ def common_options(func: Callable[..., Any]) -> Callable[..., Any]:
         return func(*args, **kwargs)
 
     return wrapper
+
+
+def warn_if_collapsed(result: Any, label: str = "") -> None:
+    """On stderr, the hours of ``result`` (a DayResult) with a node below 0.5 pu, if any."""
+    if not result.summary.get("collapse_hours"):
+        return
+    from v2gctl.metrics import collapse_warning
+
+    lam = result.columns["load_multiplier"][:: len(result.scenario.hubs)]
+    message = collapse_warning(result.voltage_matrix, result.node_names, lam)
+    click.echo(f"v2gctl: warning: {label}{message}", err=True)

@@ -68,8 +68,7 @@ class ComparisonRow:
             "paper": self.paper.as_dict() if self.paper else None,
             "difference": self.difference,
             "prefix": self.prefix,
-            "seconds": round(self.seconds, 3),
-        }
+        }  # no wall time: the same command gives byte-identical files (it goes to stderr)
 
 
 @dataclass

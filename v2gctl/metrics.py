@@ -15,6 +15,10 @@ V_MIN = 0.95
 V_MAX = 1.05
 #: Keys of the paper's four figures in every summary (scripts rely on these names).
 PAPER_KEYS = ("mean", "min", "max", "violation_hours")
+#: Below this node voltage (pu) OpenDSS models every load as a constant impedance (its
+#: ``vlowpu``): the power flow still converges, at λ=20 too, but on a point a real feeder
+#: would never reach (it would have tripped). Such hours are counted and warned about.
+COLLAPSE_PU = 0.5
 
 
 def hourly_metrics(voltages: np.ndarray, node_names: Sequence[str]) -> dict[str, np.ndarray]:
@@ -53,4 +57,23 @@ def day_summary(voltages: np.ndarray, node_names: Sequence[str]) -> dict[str, ob
         "worst_bus": bus_of[node],
         "worst_hour": int(hour),
         "worst_node_pu": round(float(v[hour, node]), 6),
+        "collapse_hours": int((v < COLLAPSE_PU).any(axis=1).sum()),
     }
+
+
+def collapse_warning(
+    voltages: np.ndarray, node_names: Sequence[str], load_multiplier: Sequence[float]
+) -> str | None:
+    """A one-line warning naming the hours (and their λ) with a node below :data:`COLLAPSE_PU`."""
+    v = np.asarray(voltages, dtype=float)
+    hours = np.flatnonzero((v < COLLAPSE_PU).any(axis=1))
+    if not hours.size:
+        return None
+    hour, node = np.unravel_index(np.argmin(v), v.shape)
+    lam = np.asarray(load_multiplier, dtype=float)[hours]
+    return (
+        f"a node is below {COLLAPSE_PU} pu in hour(s) {', '.join(str(h) for h in hours)} "
+        f"(λ {lam.min():g} to {lam.max():g}; lowest {v.min():.3f} pu at {node_names[node]}, "
+        f"hour {hour}): there OpenDSS models every load as a constant impedance, so treat "
+        "these hours as a collapsed feeder, not an operating point"
+    )

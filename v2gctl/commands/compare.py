@@ -8,7 +8,12 @@ from typing import Any
 
 import click
 
-from v2gctl.cli_options import build_scenario, common_options, scenario_options
+from v2gctl.cli_options import (
+    build_scenario,
+    common_options,
+    scenario_options,
+    warn_if_collapsed,
+)
 
 
 def _scenario_options_but_ev(func: Callable[..., Any]) -> Callable[..., Any]:
@@ -58,15 +63,20 @@ def compare(
     from v2gctl.comparison import comparison_frame, parse_controllers, run_comparison
     from v2gctl.comparison import save_comparison as save
     from v2gctl.errors import PluginError
+    from v2gctl.fleet import load_fleet
     from v2gctl.outputs import DEFAULT_ROOT, prepare_output_dir, slug
 
     kw["ev_constraints"] = False
     scenario = build_scenario(kw)
     names = parse_controllers(controllers)
+    load_fleet(scenario.fleet)  # a bad fleet file is a config error, not a failed row each
     default = DEFAULT_ROOT / "compare" / slug(scenario.profile.split("/")[-1], *scenario.hubs)
     folder = prepare_output_dir(output, default, force=force)
     comparison = run_comparison(scenario, names, progress=_progress)
     save(comparison, folder)
+    for row in comparison.rows:
+        if row.result is not None:
+            warn_if_collapsed(row.result, f"{row.label}: ")
     if fmt == "json":
         click.echo(json.dumps([r.as_dict() for r in comparison.rows], sort_keys=True))
     elif fmt == "csv":

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import click
 
+from v2gctl.errors import ConfigError
+
 
 @click.command()
 @click.argument("run_dir", type=click.Path(file_okay=False))
@@ -20,18 +22,30 @@ import click
     type=click.Path(),
     help="A training run folder (or its monitor CSV): adds the training curve.",
 )
+@click.option("--force", is_flag=True, help="Write into a non-empty --output folder.")
 @click.option("--debug", is_flag=True, help="Show the Python traceback on errors.")
 def report(
-    run_dir: str, output: str | None, fig_format: str, training: str | None, debug: bool
+    run_dir: str,
+    output: str | None,
+    fig_format: str,
+    training: str | None,
+    force: bool,
+    debug: bool,
 ) -> None:
     """Write figures, report.html and metrics.json for a `compare` (or `simulate`) folder."""
     from pathlib import Path
 
+    from v2gctl.outputs import prepare_output_dir
     from v2gctl.report import build_report
 
+    folder = None
+    if output and Path(output).expanduser().resolve() != Path(run_dir).expanduser().resolve():
+        if not Path(run_dir).is_dir():
+            raise ConfigError(f"run folder {run_dir} does not exist")
+        folder = prepare_output_dir(output, Path(run_dir), force=force)
     result = build_report(
         Path(run_dir),
-        Path(output) if output else None,
+        folder,
         fig_format,
         Path(training) if training else None,
     )

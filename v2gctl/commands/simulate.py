@@ -7,7 +7,13 @@ from typing import Any
 
 import click
 
-from v2gctl.cli_options import build_scenario, common_options, parse_options, scenario_options
+from v2gctl.cli_options import (
+    build_scenario,
+    common_options,
+    parse_options,
+    scenario_options,
+    warn_if_collapsed,
+)
 
 
 @click.command()
@@ -59,6 +65,7 @@ def simulate(
     folder = prepare_output_dir(output, default, force=force)
     result = sim.run(ctrl, name=controller)
     write_day(result, folder)
+    warn_if_collapsed(result)
     if fmt == "json":
         click.echo(json.dumps(tables.day_json(result, folder), sort_keys=True))
     elif fmt == "csv":

@@ -15,7 +15,13 @@ from v2gctl.cli_options import FORMATS
 @click.option("--hubs", default="890", show_default=True, help="Comma-separated hub buses.")
 @click.option("--feeder", default="ieee34", show_default=True, help="Feeder name or master path.")
 @click.option("--steps", type=int, default=20_000, show_default=True, help="Total env steps.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of SAC and the env.")
+@click.option(
+    "--seed",
+    type=click.IntRange(min=0),
+    default=0,
+    show_default=True,
+    help="Seed of SAC and the env: the same seed gives the same weights.",
+)
 @click.option(
     "--reward", default="paper", show_default=True, help="paper, mean_aware or energy_aware."
 )
@@ -67,13 +73,14 @@ def train(
     **kw: Any,
 ) -> None:
     """Train SAC (phase 1) and write a run folder with the deployable policy."""
+    import shlex
     import shutil
     from pathlib import Path
 
     from v2gctl.errors import ConfigError
     from v2gctl.hubs import parse_hub_buses
     from v2gctl.outputs import DEFAULT_ROOT, prepare_output_dir, slug
-    from v2gctl.rl.training import TrainConfig, load_run_config
+    from v2gctl.rl.training import TrainConfig, TrainingInterrupted, load_run_config
     from v2gctl.rl.training import train as run_training
 
     if resume:
@@ -93,16 +100,33 @@ def train(
         default = DEFAULT_ROOT / "train" / slug("-".join(config.hubs), f"seed{config.seed}")
         run = prepare_output_dir(output, default, force=force)
         shutil.rmtree(run / "checkpoints", ignore_errors=True)
-    typed = _typed_arguments(click.get_current_context())
-    result = run_training(config, run, resume=resume, progress=progress, argv=typed)
+    ctx = click.get_current_context()
+    try:
+        result = run_training(
+            config, run, resume=resume, progress=progress, argv=_typed_arguments(ctx)
+        )
+    except TrainingInterrupted as stop:
+        if debug:
+            raise
+        again = shlex.join(["v2gctl", "train", "--phase1", "--resume", "--output", str(run)])
+        click.echo(
+            f"v2gctl: interrupted at step {stop.steps}; checkpoint {stop.checkpoint}\n"
+            f"v2gctl: continue with: {again}",
+            err=True,
+        )
+        ctx.exit(130)
     summary = {
         "run": str(result.run),
         "policy": str(result.policy),
         "steps": result.steps,
-        "wall_s": round(result.wall_s, 1),
-        "steps_per_s": round(result.steps_per_s, 1),
         "command": config.command(),
     }
+    # Wall time goes to stderr: stdout is the same for the same command and seed.
+    click.echo(
+        f"v2gctl: trained to step {result.steps} in {result.wall_s:.1f} s "
+        f"({result.steps_per_s:.1f} steps/s)",
+        err=True,
+    )
     if fmt == "json":
         click.echo(json.dumps(summary, sort_keys=True))
     elif fmt == "csv":

@@ -75,9 +75,46 @@ def read_metadata(path: str | Path) -> dict[str, Any]:
         meta = json.loads(meta_path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
         raise ConfigError(f"policy metadata {meta_path} is not valid JSON: {exc}") from None
+    if not isinstance(meta, dict):
+        raise ConfigError(f"policy metadata {meta_path} is not a JSON object")
     if meta.get("format") != FORMAT:
-        raise ConfigError(f"policy metadata {meta_path} has format {meta.get('format')!r}")
+        raise ConfigError(
+            f"policy metadata {meta_path} has format {meta.get('format')!r}; expected {FORMAT!r}"
+        )
+    _check_fields(meta, meta_path)
     return meta
+
+
+def _check_fields(meta: dict[str, Any], where: Path) -> None:
+    """The fields :func:`load_policy` and :func:`check_compatible` rely on, with their types."""
+
+    def fail(key: str, valid: str) -> ConfigError:
+        shown = repr(meta[key])[:60] if key in meta else "missing"
+        return ConfigError(f"policy metadata {where}: {key} is {shown}; expected {valid}")
+
+    def names(value: Any) -> bool:
+        return isinstance(value, list) and bool(value) and all(isinstance(v, str) for v in value)
+
+    def positive_int(value: Any) -> bool:
+        return isinstance(value, int) and not isinstance(value, bool) and value >= 1
+
+    if not isinstance(meta.get("feeder_master"), str) or not meta["feeder_master"]:
+        raise fail("feeder_master", "the feeder's master file name")
+    if not names(meta.get("hubs")):
+        raise fail("hubs", "a list of bus names")
+    if not names(meta.get("node_names")):
+        raise fail("node_names", "a list of node names")
+    if meta.get("observation") not in OBSERVATION_BOUNDS:
+        raise fail("observation", "one of " + ", ".join(sorted(OBSERVATION_BOUNDS)))
+    if not positive_int(meta.get("observation_size")):
+        raise fail("observation_size", "a positive integer")
+    arch = meta.get("hyperparameters", {})
+    arch = arch.get("net_arch") if isinstance(arch, dict) else None
+    if not (isinstance(arch, list) and arch and all(positive_int(n) for n in arch)):
+        raise ConfigError(
+            f"policy metadata {where}: hyperparameters.net_arch is {arch!r:.60}; "
+            "expected a list of layer sizes"
+        )
 
 
 def check_compatible(

@@ -6,7 +6,7 @@ A run folder (in the style of rl-baselines3-zoo) keeps everything needed to repe
     RUN/command.txt          the command line as typed, and the canonical command
     RUN/versions.json        python, torch, stable-baselines3, gymnasium, numpy, opendssdirect
     RUN/monitor.csv          one row per episode: reward, length, time, violation rate
-    RUN/checkpoints/         sac_<N>_steps.zip + replay buffer, for --resume
+    RUN/checkpoints/         sac_<N>_steps.zip + replay buffer, for --resume (also on Ctrl-C)
     RUN/model.zip            the final SAC model (no replay buffer)
     RUN/policy.pt/.json      the deployable actor and its metadata (v2gctl.rl.policy_files)
     RUN/training_curve.png   episode reward and violation rate against env steps
@@ -17,6 +17,7 @@ fixed (``torch_threads``) and recorded because 1 and 2 threads give different we
 
 from __future__ import annotations
 
+import io
 import json
 import shlex
 import sys
@@ -27,7 +28,7 @@ from typing import Any
 
 from v2gctl.errors import ConfigError
 from v2gctl.hubs import DEFAULT_P_MAX_KW, DEFAULT_Q_MAX_KVAR
-from v2gctl.outputs import write_json
+from v2gctl.outputs import atomic_write_bytes, atomic_write_text, write_json
 from v2gctl.rl.env import PAPER_EPISODE_LENGTH, PAPER_LOAD_RANGE
 
 
@@ -63,19 +64,31 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         checks = {
-            "steps": self.steps >= 1,
-            "batch_size": self.batch_size >= 1,
-            "buffer_size": self.buffer_size >= 1,
-            "torch_threads": 1 <= self.torch_threads <= 64,
-            "checkpoint_every": self.checkpoint_every >= 1,
-            "learning_rate": self.learning_rate > 0,
-            "gamma": 0.0 <= self.gamma <= 1.0,
-            "train_freq": self.train_freq >= 1,
-            "gradient_steps": self.gradient_steps >= 1,
+            "steps": (self.steps >= 1, ">= 1"),
+            "seed": (0 <= self.seed < 2**32, "0 .. 2**32 - 1"),
+            "batch_size": (self.batch_size >= 1, ">= 1"),
+            "buffer_size": (self.buffer_size >= 1, ">= 1"),
+            "torch_threads": (1 <= self.torch_threads <= 64, "1 .. 64"),
+            "checkpoint_every": (self.checkpoint_every >= 1, ">= 1"),
+            "learning_rate": (0 < self.learning_rate < 1, "in (0, 1)"),
+            "gamma": (0.0 <= self.gamma <= 1.0, "in [0, 1]"),
+            "tau": (0.0 < self.tau <= 1.0, "in (0, 1]"),
+            "learning_starts": (self.learning_starts >= 0, ">= 0"),
+            "train_freq": (self.train_freq >= 1, ">= 1"),
+            "gradient_steps": (self.gradient_steps >= 1, ">= 1"),
+            "net_arch": (
+                len(self.net_arch) >= 1 and all(1 <= n <= 65536 for n in self.net_arch),
+                "one or more layer sizes in 1 .. 65536, e.g. 256,256",
+            ),
         }
-        for name, ok in checks.items():
+        for name, (ok, valid) in checks.items():
             if not ok:
-                raise ConfigError(f"training option {name}={getattr(self, name)!r} is out of range")
+                value = getattr(self, name)
+                if name == "net_arch":
+                    value = ",".join(str(n) for n in value)
+                raise ConfigError(
+                    f"training option {name}={value!r} is out of range; valid: {valid}"
+                )
 
     @property
     def effective_buffer_size(self) -> int:
@@ -189,6 +202,44 @@ def _latest_checkpoint(run: Path) -> tuple[Path, Path | None]:
     return found[-1], buffer if buffer.is_file() else None
 
 
+def save_checkpoint(model: Any, folder: Path) -> Path:
+    """Save ``model`` and its replay buffer as ``sac_<N>_steps`` (N: its step count), atomically.
+
+    The names are stable-baselines3's CheckpointCallback's. The buffer is written first, so a
+    model file always has its buffer beside it, and neither is ever half written.
+    """
+    steps = int(model.num_timesteps)
+    for name, save in (
+        (f"sac_replay_buffer_{steps}_steps.pkl", model.save_replay_buffer),
+        (f"sac_{steps}_steps.zip", model.save),
+    ):
+        buffer = io.BytesIO()
+        save(buffer)
+        atomic_write_bytes(folder / name, buffer.getvalue())
+    return folder / f"sac_{steps}_steps.zip"
+
+
+def _checkpoint_callback(every: int, folder: Path) -> Any:
+    """Every ``every`` env steps, :func:`save_checkpoint` (SB3's own writes files in place)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class AtomicCheckpoint(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.n_calls % every == 0:
+                save_checkpoint(self.model, folder)
+            return True
+
+    return AtomicCheckpoint()
+
+
+class TrainingInterrupted(KeyboardInterrupt):
+    """Ctrl-C during training, after the checkpoint that ``--resume`` continues from was saved."""
+
+    def __init__(self, run: Path, checkpoint: Path, steps: int) -> None:
+        super().__init__(f"interrupted at step {steps}; checkpoint {checkpoint}")
+        self.run, self.checkpoint, self.steps = run, checkpoint, steps
+
+
 def _make_vec_env(config: TrainConfig, run: Path, append: bool) -> Any:
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -224,7 +275,7 @@ def train(
     """Train (or resume) a phase-1 run in folder ``run``; see the module docstring."""
     import torch
     from stable_baselines3 import SAC
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.callbacks import CallbackList
 
     from v2gctl.rl.policy_files import library_versions, save_policy
 
@@ -234,8 +285,9 @@ def train(
         write_json(run / "config.json", config.as_dict())
         write_json(run / "versions.json", library_versions())
     typed = shlex.join(["v2gctl", *(argv if argv is not None else sys.argv[1:])])
-    with open(run / "command.txt", "a", encoding="utf-8") as fh:
-        fh.write(f"typed:     {typed}\ncanonical: {config.command()}\n")
+    log = run / "command.txt"
+    earlier = log.read_text(encoding="utf-8") if resume and log.is_file() else ""
+    atomic_write_text(log, f"{earlier}typed:     {typed}\ncanonical: {config.command()}\n")
     env = _make_vec_env(config, run, append=resume)
     if resume:
         checkpoint, buffer = _latest_checkpoint(run)
@@ -260,21 +312,20 @@ def train(
             verbose=0,
         )
     remaining = config.steps - model.num_timesteps
-    checkpoints = CheckpointCallback(
-        save_freq=config.checkpoint_every,
-        save_path=str(run / "checkpoints"),
-        name_prefix="sac",
-        save_replay_buffer=True,
-    )
+    checkpoints = _checkpoint_callback(config.checkpoint_every, run / "checkpoints")
     start = time.perf_counter()
     if remaining > 0:
-        model.learn(
-            total_timesteps=remaining,
-            callback=CallbackList([checkpoints, _progress_callback(config.steps, progress)]),
-            reset_num_timesteps=False,
-        )
+        try:
+            model.learn(
+                total_timesteps=remaining,
+                callback=CallbackList([checkpoints, _progress_callback(config.steps, progress)]),
+                reset_num_timesteps=False,
+            )
+        except KeyboardInterrupt:
+            saved = save_checkpoint(model, run / "checkpoints")
+            raise TrainingInterrupted(run, saved, int(model.num_timesteps)) from None
     wall = time.perf_counter() - start
-    model.save(run / "model.zip", exclude=["replay_buffer"])
+    atomic_write_bytes(run / "model.zip", _model_bytes(model))
     probe = env.envs[0].unwrapped
     metadata = {
         "feeder": config.feeder,
@@ -330,8 +381,16 @@ def write_training_curve(monitor_csv: Path, figure: Path) -> None:
     ax_v.set_ylabel("steps with a violation, %")
     ax_v.set_xlabel("environment steps")
     fig.suptitle("SAC phase 1: training curve")
-    figure.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(figure, dpi=120)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=120, metadata={"Software": None})
+    atomic_write_bytes(figure, buffer.getvalue())
+
+
+def _model_bytes(model: Any) -> bytes:
+    """The final model (without its replay buffer) as stable-baselines3 zips it."""
+    buffer = io.BytesIO()
+    model.save(buffer, exclude=["replay_buffer"])
+    return buffer.getvalue()
 
 
 def load_run_config(run: Path) -> TrainConfig:
@@ -341,4 +400,11 @@ def load_run_config(run: Path) -> TrainConfig:
     return TrainConfig.from_dict(json.loads(path.read_text(encoding="utf-8")))
 
 
-__all__ = ["TrainConfig", "TrainResult", "load_run_config", "train"]
+__all__ = [
+    "TrainConfig",
+    "TrainResult",
+    "TrainingInterrupted",
+    "load_run_config",
+    "save_checkpoint",
+    "train",
+]

@@ -371,6 +371,28 @@ def validate_grid(grid: SweepGrid) -> None:
             f"{where}: options given for {', '.join(unused)}, which the grid does not run; "
             f"controllers: {', '.join(grid.controllers)}"
         )
+    for name, options in grid.options.items():
+        _check_options(grid, name, options)
+
+
+def _check_options(grid: SweepGrid, name: str, options: dict[str, str]) -> None:
+    """Build the controller with its options: a bad option fails the sweep before it starts.
+
+    The options count as valid when the controller builds on one of the grid's hub sets (a
+    policy trained for one hub set fails the other's tasks one by one, as any task can fail).
+    """
+    from v2gctl.simulation import DaySimulator, Scenario
+
+    first: ConfigError | None = None
+    for hubs in grid.hubs:
+        scenario = Scenario(profile=grid.profiles[0], hubs=hubs, ev_constraints=False, **grid.fixed)
+        try:
+            DaySimulator(scenario).make_controller(name, options)
+            return
+        except ConfigError as exc:
+            first = first or exc
+    if first is not None:
+        raise ConfigError(f"{grid.source}: options of {name}: {first}")
 
 
 def _checked(where: str, what: str, check: Callable[..., Any], *args: Any, **kw: Any) -> Any:

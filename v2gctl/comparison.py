@@ -133,12 +133,22 @@ def parse_controllers(text: str | None) -> list[str] | None:
 
 
 def check_names(names: Sequence[str]) -> None:
-    """Fail fast on a misspelt controller (a typo is not a plugin failure)."""
+    """Fail fast on a misspelt controller (a typo is not a plugin failure).
+
+    A ``module:Class`` that is malformed or not installed is a typo too; one whose import
+    breaks is the plugin's failure, shown on its own rows.
+    """
+    import contextlib
+
     from v2gctl.controllers.registry import available, load
+    from v2gctl.errors import PluginError
 
     known = available()
     for name in names:
-        if ":" not in name and name not in known:
+        if ":" in name:
+            with contextlib.suppress(PluginError):
+                load(name)
+        elif name not in known:
             load(name)  # raises the registry's ConfigError with a did-you-mean
 
 

@@ -73,6 +73,8 @@ def read_metadata(path: str | Path) -> dict[str, Any]:
         raise ConfigError(f"policy metadata {meta_path} does not exist")
     try:
         meta = json.loads(meta_path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"policy metadata {meta_path} cannot be read ({exc})") from None
     except json.JSONDecodeError as exc:
         raise ConfigError(f"policy metadata {meta_path} is not valid JSON: {exc}") from None
     if not isinstance(meta, dict):
@@ -104,7 +106,10 @@ def _check_fields(meta: dict[str, Any], where: Path) -> None:
         raise fail("hubs", "a list of bus names")
     if not names(meta.get("node_names")):
         raise fail("node_names", "a list of node names")
-    if meta.get("observation") not in OBSERVATION_BOUNDS:
+    if (
+        not isinstance(meta.get("observation"), str)
+        or meta["observation"] not in OBSERVATION_BOUNDS
+    ):
         raise fail("observation", "one of " + ", ".join(sorted(OBSERVATION_BOUNDS)))
     if not positive_int(meta.get("observation_size")):
         raise fail("observation_size", "a positive integer")

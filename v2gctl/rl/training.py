@@ -220,12 +220,17 @@ def save_checkpoint(model: Any, folder: Path) -> Path:
 
 
 def _checkpoint_callback(every: int, folder: Path) -> Any:
-    """Every ``every`` env steps, :func:`save_checkpoint` (SB3's own writes files in place)."""
+    """:func:`save_checkpoint` at every multiple of ``every`` env steps, counted from step 0
+    (a resumed run checkpoints at the same steps); SB3's own callback writes in place."""
     from stable_baselines3.common.callbacks import BaseCallback
 
     class AtomicCheckpoint(BaseCallback):
+        def _on_training_start(self) -> None:
+            self.last = self.model.num_timesteps // every
+
         def _on_step(self) -> bool:
-            if self.n_calls % every == 0:
+            if self.model.num_timesteps // every > self.last:
+                self.last = self.model.num_timesteps // every
                 save_checkpoint(self.model, folder)
             return True
 

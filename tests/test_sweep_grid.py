@@ -196,3 +196,17 @@ def test_validate_grid_fails_fast_with_the_valid_choices(change, message):
 
 def test_validate_grid_accepts_the_defaults():
     g.validate_grid(g.SweepGrid())
+
+
+def test_huge_grids_are_refused_before_building_tasks():
+    from v2gctl.sweep.grid import MAX_SEEDS, MAX_TASKS, SweepGrid, parse_seeds
+
+    with pytest.raises(ConfigError, match=f"at most {MAX_SEEDS}"):
+        parse_seeds("--seeds", "0-1000000")
+    grid = SweepGrid(
+        profiles=("mild", "aggressive"),
+        seeds=tuple(range(MAX_SEEDS)),
+        controllers=tuple(f"c{i}" for i in range(6)),
+    )
+    with pytest.raises(ConfigError, match=f"more than {MAX_TASKS}"):
+        grid.tasks()

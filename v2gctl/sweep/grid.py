@@ -80,6 +80,15 @@ class SweepGrid:
         from v2gctl.simulation import Scenario
         from v2gctl.sweep.tasks import SweepTask
 
+        axes = (self.profiles, self.hubs, self.load_scale, self.ev_constraints, self.fleet_size)
+        size = len(self.seeds) * len(self.controllers)
+        for axis in axes:
+            size *= len(axis)
+        if size > MAX_TASKS:
+            raise ConfigError(
+                f"{self.source}: the grid has {size} combinations, more than {MAX_TASKS}; "
+                "split it into several sweeps"
+            )
         tasks: dict[str, SweepTask] = {}
         for profile, hubs, scale, ev, size, seed, name in itertools.product(
             self.profiles,
@@ -174,9 +183,14 @@ def parse_switches(where: str, value: object) -> tuple[bool, ...]:
     return tuple(dict.fromkeys(out))
 
 
+#: Upper bounds that keep a typo (``0-1000000``) from hanging the task-list build.
+MAX_SEEDS = 10_000
+MAX_TASKS = 100_000
+
+
 def parse_seeds(where: str, value: object) -> tuple[int, ...]:
     """Seeds: ``0-9``, ``0,3,7``, ``0-4,10`` or a list of integers (each >= 0)."""
-    valid = "give non-negative integers or ranges such as 0-9 or 0-4,10"
+    valid = f"give non-negative integers or ranges such as 0-9 or 0-4,10 (at most {MAX_SEEDS})"
     out: list[int] = []
     for item in _items(where, value):
         if isinstance(item, bool):
@@ -192,7 +206,7 @@ def parse_seeds(where: str, value: object) -> tuple[int, ...]:
                 raise _fail(where, item, valid) from None
         else:
             raise _fail(where, item, valid)
-        if lo < 0 or hi < lo:
+        if lo < 0 or hi < lo or len(out) + hi - lo + 1 > MAX_SEEDS:
             raise _fail(where, item, valid)
         out.extend(range(lo, hi + 1))
     return tuple(dict.fromkeys(out))

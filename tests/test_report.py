@@ -95,3 +95,16 @@ def test_bad_inputs_are_config_errors(tmp_path: Path) -> None:
     bad.write_text("a,b\n1,2\n")
     with pytest.raises(ConfigError, match="columns r, l"):
         read_monitor(bad)
+
+
+def test_report_of_a_folder_that_is_no_run_creates_no_output(tmp_path):
+    from click.testing import CliRunner
+
+    from v2gctl.cli import main
+
+    empty, out = tmp_path / "empty", tmp_path / "out"
+    empty.mkdir()
+    result = CliRunner().invoke(main, ["report", str(empty), "--output", str(out)])
+    assert result.exit_code == 2
+    assert "neither compare.json" in result.stderr
+    assert not out.exists()

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import click
 
-from v2gctl.errors import ConfigError
-
 
 @click.command()
 @click.argument("run_dir", type=click.Path(file_okay=False))
@@ -36,12 +34,11 @@ def report(
     from pathlib import Path
 
     from v2gctl.outputs import prepare_output_dir
-    from v2gctl.report import build_report
+    from v2gctl.report import build_report, load_runs
 
     folder = None
     if output and Path(output).expanduser().resolve() != Path(run_dir).expanduser().resolve():
-        if not Path(run_dir).is_dir():
-            raise ConfigError(f"run folder {run_dir} does not exist")
+        load_runs(Path(run_dir))  # a folder that is not a run is refused before --output exists
         folder = prepare_output_dir(output, Path(run_dir), force=force)
     result = build_report(
         Path(run_dir),

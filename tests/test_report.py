@@ -98,10 +98,6 @@ def test_bad_inputs_are_config_errors(tmp_path: Path) -> None:
 
 
 def test_report_of_a_folder_that_is_no_run_creates_no_output(tmp_path):
-    from click.testing import CliRunner
-
-    from v2gctl.cli import main
-
     empty, out = tmp_path / "empty", tmp_path / "out"
     empty.mkdir()
     result = CliRunner().invoke(main, ["report", str(empty), "--output", str(out)])

@@ -1,7 +1,7 @@
 """Cost of a day with the EV fleet against the same day without it (target: <= 2x).
 
 Run: ``python benchmarks/bench_fleet.py [--hubs 890] [--days 30] [--controller droop]``.
-Both days are timed in this one process, interleaved: the same scenario with
+Both days are timed in this one process, interleaved day by day: the same scenario with
 ``--ev-constraints`` (the default fleet, 160 EVs per hub) and ``--no-ev-constraints``. With a
 closed-loop controller the two days may take different numbers of inner iterations (the fleet
 limits the request), so the ``none`` controller is also timed: it isolates the fleet's own
@@ -11,22 +11,30 @@ per-hour cost (start_hour, limit, commit with the SOC/SOH update).
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
 
 from v2gctl.hubs import parse_hub_buses
 from v2gctl.simulation import DaySimulator, Scenario
 
 
-def best_of(sim: DaySimulator, controller: str, days: int) -> tuple[float, int]:
-    ctrl = sim.make_controller(controller)
-    times, iterations = [], 0
+def interleaved(sims: dict[bool, DaySimulator], controller: str, days: int) -> dict:
+    """Median day time and solves in the V2G window per simulator, the days alternating.
+
+    Alternating the two scenarios day by day keeps a shared machine's load changes out of
+    the ratio.
+    """
+    ctrls = {ev: sim.make_controller(controller) for ev, sim in sims.items()}
+    times: dict[bool, list[float]] = {ev: [] for ev in sims}
+    iterations = dict.fromkeys(sims, 0)
     for _ in range(days):
-        t0 = time.perf_counter()
-        result = sim.run(ctrl, name=controller)
-        times.append(time.perf_counter() - t0)
-        iterations = int(result.hourly.groupby("hour")["inner_iterations"].first().sum())
-    times.sort()
-    return times[len(times) // 2], iterations
+        for ev, sim in sims.items():
+            t0 = time.perf_counter()
+            result = sim.run(ctrls[ev], name=controller)
+            times[ev].append(time.perf_counter() - t0)
+            hours = result.hourly.groupby("hour")["inner_iterations"].first()
+            iterations[ev] = int(hours.sum())
+    return {ev: (statistics.median(t), iterations[ev]) for ev, t in times.items()}
 
 
 def main() -> None:
@@ -44,8 +52,8 @@ def main() -> None:
     for controller in dict.fromkeys(("none", args.controller)):
         for sim in sims.values():  # warm up
             sim.run(sim.make_controller(controller))
-        with_fleet, it_fleet = best_of(sims[True], controller, args.days)
-        without, it_plain = best_of(sims[False], controller, args.days)
+        timed = interleaved(sims, controller, args.days)
+        (with_fleet, it_fleet), (without, it_plain) = timed[True], timed[False]
         print(
             f"{controller:>8}: with fleet {with_fleet * 1e3:7.2f} ms/day ({it_fleet} solves in "
             f"the window), without {without * 1e3:7.2f} ms/day ({it_plain}); "

@@ -10,6 +10,7 @@ before it gives up with a :class:`~v2gctl.errors.SolveError`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -194,6 +195,12 @@ class FeederEngine:
 
     def set_hub_setpoints(self, p_kw: Sequence[float], q_kvar: Sequence[float]) -> None:
         """Active (kW) and reactive (kvar) setpoint of every hub; positive = into the grid."""
+        # Unchanged setpoints (idle hubs, a settled controller) are the common case: Python
+        # lists compare a few hubs several times faster than numpy, with the same == (-0.0 ==
+        # 0.0, nan != nan); anything else (a scalar to broadcast, a bad shape) goes on below.
+        asked = [np.asarray(p_kw, dtype=float).tolist(), np.asarray(q_kvar, dtype=float).tolist()]
+        if asked == self._setpoints.T.tolist():
+            return
         new = np.empty_like(self._setpoints)
         new[:, 0], new[:, 1] = p_kw, q_kvar
         if (new == self._setpoints).all():
@@ -212,7 +219,7 @@ class FeederEngine:
     def hub_output(self) -> np.ndarray:
         """What each hub really delivers after the last solve: rows of (kW, kvar) into the grid."""
         out = np.zeros((len(self._hub_buses), 2))
-        if not self._setpoints.any():
+        if not any(self._setpoints.ravel().tolist()):  # np.any, cheaper for a few hubs
             return out  # idle generators inject exactly nothing
         for i, bus in enumerate(self._hub_buses):
             self._dss.Circuit.SetActiveElement(f"Generator.{self._gen_name(bus)}")
@@ -231,7 +238,9 @@ class FeederEngine:
 
     def _voltages(self) -> np.ndarray:
         v = np.asarray(self._dss.Circuit.AllBusMagPu(), dtype=float)
-        if not np.all(np.isfinite(v)):
+        # A finite sum proves every entry finite (nan and inf propagate); only an overflow of
+        # huge finite values needs the elementwise check.
+        if not (math.isfinite(v.sum()) or np.isfinite(v).all()):
             return np.array([])
         return v
 

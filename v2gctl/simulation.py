@@ -12,6 +12,7 @@ produced until its requests settle (damped fixed point with a tolerance).
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -115,6 +116,7 @@ class DaySimulator:
             self._hub_mean[h, idx] = 1.0 / len(idx)
         self.p_max = np.array([h.p_max_kw for h in self.hubs])
         self.q_max = np.array([h.q_max_kvar for h in self.hubs])
+        self._pq_max = np.column_stack([self.p_max, self.q_max])
         self.supply: HubSupply = self._make_supply()
 
     def _make_supply(self) -> HubSupply:
@@ -159,85 +161,132 @@ class DaySimulator:
         """Simulate the 24-hour day with ``controller`` (reset with the scenario's seed)."""
         seed = self.scenario.seed
         controller.reset(seed)
-        self.supply.reset(seed)
+        engine, supply, profile, n_hubs = self.engine, self.supply, self.profile, len(self.hubs)
+        supply.reset(seed)
         # Every day starts from the flat state, so it does not depend on earlier runs.
-        self.engine.flat_start()
-        engine, profile, n_hubs = self.engine, self.profile, len(self.hubs)
+        engine.flat_start()
         zeros = np.zeros(n_hubs)
         n_hours = len(profile.load_multiplier)
         volts = np.zeros((n_hours, len(engine.node_names)))
-        per_hub = {key: np.zeros((n_hours, n_hubs)) for key in _PER_HUB}
+        # One write per hour and array: (a_P, a_Q), (P_set, Q_set), (P_grid, Q_grid), V_hub.
+        actions = np.zeros((n_hours, n_hubs, 2))
+        setpoints = np.zeros((n_hours, 2, n_hubs))
+        grid = np.zeros((n_hours, n_hubs, 2))
+        hub_v = np.zeros((n_hours, n_hubs))
         iterations = np.zeros(n_hours, dtype=int)
         settled = np.ones(n_hours, dtype=bool)
-        records: dict[str, list[np.ndarray]] = {}
-        idle = self.supply.limit(zeros, zeros)
-        for hour in range(n_hours):
-            lam = float(profile.load_multiplier[hour])
+        #: What the supply reports each hour (the same per-hub columns every hour).
+        records: list[dict[str, np.ndarray]] = []
+        idle = supply.limit(zeros, zeros)
+        hours = zip(
+            np.asarray(profile.load_multiplier, dtype=float).tolist(),
+            np.asarray(profile.participation, dtype=float).tolist(),
+            np.asarray(profile.v2g_active).tolist(),
+            strict=True,
+        )
+        for hour, (lam, participation, active) in enumerate(hours):
             engine.set_load_multiplier(lam)
-            self.supply.start_hour(hour, float(profile.participation[hour]), 1.0)
-            action, dispatch = np.zeros((n_hubs, 2)), idle
+            supply.start_hour(hour, participation, 1.0)
+            dispatch = idle
             try:
                 engine.set_hub_setpoints(zeros, zeros)
                 v = engine.solve()
-                if profile.v2g_active[hour]:
-                    v, action, dispatch, iterations[hour], settled[hour] = self._control_hour(
-                        controller, hour, lam, v
+                if active:
+                    v, actions[hour], dispatch, iterations[hour], settled[hour] = (
+                        self._control_hour(controller, hour, lam, v)
                     )
             except SolveError as exc:
                 raise SolveError(f"hour {hour}: {exc}") from None
             volts[hour] = v
-            grid = engine.hub_output()
-            row = per_hub
-            row["a_p"][hour], row["a_q"][hour] = action[:, 0], action[:, 1]
-            row["p_set_kw"][hour], row["q_set_kvar"][hour] = dispatch.p_kw, dispatch.q_kvar
-            row["p_grid_kw"][hour], row["q_grid_kvar"][hour] = grid[:, 0], grid[:, 1]
-            row["hub_voltage_pu"][hour] = self.hub_voltages(v)
-            for key, values in self.supply.commit(dispatch, 1.0).items():
-                records.setdefault(key, []).append(np.asarray(values))
+            setpoints[hour, 0], setpoints[hour, 1] = dispatch.p_kw, dispatch.q_kvar
+            grid[hour] = engine.hub_output()
+            np.matmul(self._hub_mean, v, out=hub_v[hour])
+            records.append(supply.commit(dispatch, 1.0))
             if progress:
                 progress(hour)
-        per_hub["p_req_kw"] = per_hub["a_p"] * self.p_max
-        per_hub["q_req_kvar"] = per_hub["a_q"] * self.q_max
-        for key, values in records.items():
-            per_hub[key] = np.stack(values)
+        per_hub = {
+            "a_p": actions[:, :, 0],
+            "a_q": actions[:, :, 1],
+            "p_set_kw": setpoints[:, 0],
+            "q_set_kvar": setpoints[:, 1],
+            "p_grid_kw": grid[:, :, 0],
+            "q_grid_kvar": grid[:, :, 1],
+            "hub_voltage_pu": hub_v,
+            "p_req_kw": actions[:, :, 0] * self.p_max,
+            "q_req_kvar": actions[:, :, 1] * self.q_max,
+        }
+        for key in records[0] if records else ():
+            # np.array of the hours' rows is np.stack, at half the cost for rows this small.
+            per_hub[key] = np.array([np.asarray(hour[key]) for hour in records])
         return self._result(controller, name, per_hub, iterations, settled, volts)
 
     def _control_hour(
         self, controller: Controller, hour: int, lam: float, v_idle: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, Any, int, bool]:
         """One control step; for closed-loop controllers, iterate to the fixed point."""
-        engine, n_hubs = self.engine, len(self.hubs)
+        if not getattr(controller, "closed_loop", False):
+            # Open loop: one undamped step from idle, 0 + 1 * (wanted - 0) == wanted, except
+            # that the sum turned -0.0 into 0.0, as ``+ 0.0`` does.
+            action = self._request(controller, hour, lam, v_idle, 0) + 0.0
+            dispatch, v = self._dispatch(action)
+            return v, action, dispatch, 1, True
         v = v_idle
-        action = np.zeros((n_hubs, 2))
+        action = np.zeros((len(self.hubs), 2))
         dispatch = None
-        closed = bool(getattr(controller, "closed_loop", False))
-        damping = float(getattr(controller, "damping", 0.5)) if closed else 1.0
+        damping = float(getattr(controller, "damping", 0.5))
         tolerance = float(getattr(controller, "tolerance", 1e-4))
-        limit = MAX_INNER_ITERATIONS if closed else 1
         last_residual = np.inf
-        for iteration in range(limit):
-            obs = Observation(
-                hour=hour,
-                load_multiplier=lam,
-                node_voltages_pu=v,
-                hub_voltages_pu=self.hub_voltages(v),
-                fleet=self.supply.view(),
-                iteration=iteration,
-            )
-            wanted = _checked_action(controller.act(obs), n_hubs)
-            step = wanted - action
+        for iteration in range(MAX_INNER_ITERATIONS):
+            step = self._request(controller, hour, lam, v, iteration) - action
             residual = float(np.max(np.abs(step)))
-            if closed and iteration > 0 and residual < tolerance:
+            if iteration > 0 and residual < tolerance:
                 return v, action, dispatch, iteration, True
-            if closed and residual >= last_residual:
+            if residual >= last_residual:
                 # Oscillating (hubs coupled through the feeder): a smaller step is stable.
                 damping = max(damping / 2, MIN_DAMPING)
             last_residual = residual
             action = action + damping * step
-            dispatch = self.supply.limit(action[:, 0] * self.p_max, action[:, 1] * self.q_max)
-            engine.set_hub_setpoints(dispatch.p_kw, dispatch.q_kvar)
-            v = engine.solve()
-        return v, action, dispatch, limit, not closed
+            dispatch, v = self._dispatch(action)
+        return v, action, dispatch, MAX_INNER_ITERATIONS, False
+
+    def _request(
+        self, controller: Controller, hour: int, lam: float, v: np.ndarray, iteration: int
+    ) -> np.ndarray:
+        """The controller's clipped action on the voltages ``v``."""
+        obs = Observation(
+            hour=hour,
+            load_multiplier=lam,
+            node_voltages_pu=v,
+            hub_voltages_pu=self.hub_voltages(v),
+            fleet=self.supply.view(),
+            iteration=iteration,
+        )
+        return _checked_action(controller.act(obs), len(self.hubs))
+
+    def _dispatch(self, action: np.ndarray) -> tuple[Any, np.ndarray]:
+        """Limit the request ``action`` by the supply, apply it and solve."""
+        request = action * self._pq_max  # columns P_req = a_P * p_max, Q_req = a_Q * q_max
+        dispatch = self.supply.limit(request[:, 0], request[:, 1])
+        self.engine.set_hub_setpoints(dispatch.p_kw, dispatch.q_kvar)
+        return dispatch, self.engine.solve()
+
+    @functools.cached_property
+    def _scenario_columns(self) -> dict[str, np.ndarray]:
+        """The hourly columns that are the same every day (read-only: days share them)."""
+        profile, n_hubs = self.profile, len(self.hubs)
+        n_hours = len(profile.load_multiplier)
+        per_hour = {
+            "hour": np.arange(n_hours),
+            "load_multiplier": profile.load_multiplier,
+            "participation": profile.participation,
+            "v2g_active": profile.v2g_active,
+        }
+        columns = {k: np.repeat(v, n_hubs) for k, v in per_hour.items()}
+        columns["hub"] = np.tile(np.arange(n_hubs), n_hours)
+        columns["bus"] = np.tile(np.array([h.bus for h in self.hubs], dtype=object), n_hours)
+        for values in columns.values():
+            values.flags.writeable = False
+        return columns
 
     def _result(
         self,
@@ -249,39 +298,45 @@ class DaySimulator:
         volts: np.ndarray,
     ) -> DayResult:
         node_names = self.engine.node_names
-        profile, n_hubs = self.profile, len(self.hubs)
-        n_hours = len(volts)
-        per_hour = {
-            "hour": np.arange(n_hours),
-            "load_multiplier": profile.load_multiplier,
-            "participation": profile.participation,
-            "v2g_active": profile.v2g_active,
-        }
-        columns: dict[str, Any] = {k: np.repeat(v, n_hubs) for k, v in per_hour.items()}
-        columns["hub"] = np.tile(np.arange(n_hubs), n_hours)
-        columns["bus"] = np.tile(np.array([h.bus for h in self.hubs], dtype=object), n_hours)
+        n_hubs = len(self.hubs)
+        columns: dict[str, Any] = dict(self._scenario_columns)
         for key in _COLUMN_ORDER:
             if key in per_hub:
                 columns[key] = per_hub[key].reshape(-1)
         for key, values in per_hub.items():
             columns.setdefault(key, values.reshape(-1))
-        columns["inner_iterations"] = np.repeat(iterations, n_hubs)
-        columns["inner_converged"] = np.repeat(settled, n_hubs)
+        columns["inner_iterations"] = _per_row(iterations, n_hubs)
+        columns["inner_converged"] = _per_row(settled, n_hubs)
         for key, values in hourly_metrics(volts, node_names).items():
-            columns[key] = np.repeat(values, n_hubs)
+            columns[key] = _per_row(values, n_hubs)
         summary = day_summary(volts, node_names)
         summary.update(self.supply.summary())
         grid_p = per_hub["p_grid_kw"]
-        summary["grid_energy_injected_kwh"] = round(float(np.clip(grid_p, 0, None).sum()), 6)
-        summary["grid_energy_absorbed_kwh"] = round(float(np.clip(-grid_p, 0, None).sum()), 6)
-        summary["unsettled_hours"] = int((~settled).sum())
+        # np.maximum(x, 0.0) is np.clip(x, 0, None) (-0.0 -> 0.0 included), but cheaper.
+        summary["grid_energy_injected_kwh"] = round(float(np.maximum(grid_p, 0.0).sum()), 6)
+        summary["grid_energy_absorbed_kwh"] = round(float(np.maximum(-grid_p, 0.0).sum()), 6)
+        summary["unsettled_hours"] = len(settled) - int(np.count_nonzero(settled))
         label = name or type(controller).__name__
         return DayResult(self.scenario, label, columns, volts, node_names, summary)
 
 
 #: Per-hour, per-hub arrays the day loop fills, in the order of the hourly.csv columns.
-_PER_HUB = ("a_p", "a_q", "p_set_kw", "q_set_kvar", "p_grid_kw", "q_grid_kvar", "hub_voltage_pu")
-_COLUMN_ORDER = ("a_p", "a_q", "p_req_kw", "q_req_kvar", *_PER_HUB[2:])
+_COLUMN_ORDER = (
+    "a_p",
+    "a_q",
+    "p_req_kw",
+    "q_req_kvar",
+    "p_set_kw",
+    "q_set_kvar",
+    "p_grid_kw",
+    "q_grid_kvar",
+    "hub_voltage_pu",
+)
+
+
+def _per_row(values: np.ndarray, n_hubs: int) -> np.ndarray:
+    """A fresh per-hour array as one entry per (hour, hub) row (itself for one hub)."""
+    return values if n_hubs == 1 else np.repeat(values, n_hubs)
 
 
 def _checked_action(action: object, n_hubs: int) -> np.ndarray:
@@ -293,7 +348,8 @@ def _checked_action(action: object, n_hubs: int) -> np.ndarray:
         raise ConfigError(
             f"controller returned an action of shape {shape}; expected ({n_hubs}, 2)"
         ) from None
-    if not np.isfinite(a).all():
+    # A finite a . a proves every entry finite; only huge finite values need the full check.
+    if not (math.isfinite(np.vdot(a, a)) or np.isfinite(a).all()):
         raise ConfigError(f"controller returned a non-finite action {a.tolist()}")
     return np.minimum(np.maximum(a, -1.0), 1.0)
 

@@ -54,6 +54,10 @@ class RatedSupply:
     def __init__(self, hubs: tuple[Hub, ...]) -> None:
         self.p_max = np.array([h.p_max_kw for h in hubs])
         self.q_max = np.array([h.q_max_kvar for h in hubs])
+        # limit() runs once per solve: its constants are computed once.
+        self._p_min, self._q_min = -self.p_max, -self.q_max
+        self._met = np.ones(len(hubs))
+        self._met.flags.writeable = False
         self._p_kw: list[np.ndarray] = []
 
     def reset(self, seed: int) -> None:
@@ -66,9 +70,9 @@ class RatedSupply:
         return None
 
     def limit(self, p_req_kw: np.ndarray, q_req_kvar: np.ndarray) -> Dispatch:
-        p = np.minimum(np.maximum(p_req_kw, -self.p_max), self.p_max)
-        q = np.minimum(np.maximum(q_req_kvar, -self.q_max), self.q_max)
-        return Dispatch(p, q, np.ones(len(p)))
+        p = np.minimum(np.maximum(p_req_kw, self._p_min), self.p_max)
+        q = np.minimum(np.maximum(q_req_kvar, self._q_min), self.q_max)
+        return Dispatch(p, q, self._met)
 
     def commit(self, dispatch: Dispatch, dt_h: float) -> dict[str, np.ndarray]:
         self._p_kw.append(dispatch.p_kw * dt_h)

@@ -14,6 +14,8 @@ the next day's driving happens behind the meter and is not part of the grid resu
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -24,7 +26,9 @@ def stay_ranks(rng: np.random.Generator, n_hubs: int, evs_per_hub: int) -> np.nd
 
 def plugged_count(participation: float, evs_per_hub: int) -> int:
     """EVs plugged in at a participation rate: round half up, within [0, N]."""
-    return int(min(evs_per_hub, max(0, np.floor(participation * evs_per_hub + 0.5))))
+    x = participation * evs_per_hub + 0.5
+    # math.floor is np.floor for a finite x, without numpy's scalar overhead.
+    return int(min(evs_per_hub, max(0, math.floor(x) if math.isfinite(x) else np.floor(x))))
 
 
 def plugged_mask(ranks: np.ndarray, participation: float) -> np.ndarray:

@@ -23,38 +23,97 @@ The resistance only bounds the power; its loss is inside the charger efficiency.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from v2gctl.fleet.config import FleetConfig
 
 
+class PackModel:
+    """The formulas above for one fleet's packs, with the fleet's constants as 0-d arrays.
+
+    numpy combines an array with a 0-d float64 array about a third faster than with a Python
+    float, for the same float64 result; the fleet applies these formulas to every EV every
+    hour, so the constants are converted once. Each formula keeps its order of operations.
+    """
+
+    def __init__(self, cfg: FleetConfig) -> None:
+        self.cfg = cfg
+        self._cs = _c(cfg.cells_series)
+        self._a = _c(cfg.ocv_a)
+        self._b = _c(cfg.ocv_b)
+        self._half_b = _c(0.5 * cfg.ocv_b)
+        self._a2 = _c(cfg.ocv_a * cfg.ocv_a)
+        self._two_b = _c(2.0 * cfg.ocv_b)
+        self._cap_ah = _c(cfg.capacity_ah)
+        self._i_rate = _c(cfg.c_rate * cfg.capacity_ah)
+        self._r = _c(cfg.resistance_ohm)
+        self._volts = (-cfg.cells_series * cfg.cell_v_min, cfg.cells_series * cfg.cell_v_max)
+        self._energy = (_poly(cfg, cfg.soc_min), _poly(cfg, cfg.soc_max))
+
+    def ocv(self, soc: np.ndarray) -> np.ndarray:
+        """Pack open-circuit voltage, V."""
+        return self._cs * (self._a + self._b * soc)
+
+    def k(self, soh: np.ndarray) -> np.ndarray:
+        """Charge capacity times cells in series, in kWh per volt of cell OCV."""
+        return self._cap_ah * soh * self._cs / _KILO
+
+    def integral(self, soc: np.ndarray) -> np.ndarray:
+        """The cell OCV integrated from SOC 0 to ``soc``, V: stored energy is ``k`` times it."""
+        return self._a * soc + self._half_b * soc**2
+
+    def soc_at(self, k: np.ndarray, stored: np.ndarray) -> np.ndarray:
+        """The SOC at which packs with ``k`` store ``stored`` kWh (>= 0)."""
+        if self.cfg.ocv_b == 0:
+            return stored / (k * self._a)
+        # Solve k*(a*s + b*s^2/2) = stored for s >= 0 (the numerically stable root).
+        return _TWO * stored / k / (self._a + np.sqrt(self._a2 + self._two_b * stored / k))
+
+    def capability(
+        self, soc: np.ndarray, soh: np.ndarray, k: np.ndarray, stored: np.ndarray, dt_h: float
+    ) -> np.ndarray:
+        """:func:`capability_kw` as one array ``[discharge, charge]``, given ``k`` and ``stored``.
+
+        Charging mirrors discharging (``v_max - ocv`` for ``ocv - v_min``, ``+ i*r`` for
+        ``- i*r``, ``e_full - e`` for ``e - e_empty``), so each step runs once on both rows.
+        The mirror multiplies by -1, which is exact, and a - b is a + (-b) in floating point,
+        so every number is the one the two separate formulas give.
+        """
+        ocv = self.ocv(soc)
+        mirror = _rows((1.0, -1.0), ocv.ndim)
+        # Current: [min(i_rate, (ocv - v_min) / r), min(i_rate, (v_max - ocv) / r)], >= 0.
+        i = (ocv * mirror + _rows(self._volts, ocv.ndim)) / self._r
+        i = np.maximum(np.minimum(self._i_rate * soh, i), _ZERO)
+        # Power at the terminal voltage: [(ocv - i*r) * i, (ocv + i*r) * i] / 1000.
+        r = self.cfg.resistance_ohm
+        p = (ocv + i * _rows((-r, r), ocv.ndim)) * i / _KILO
+        # Energy a whole step may move: [e - e(soc_min), e(soc_max) - e], >= 0.
+        e = np.maximum((stored - k * _rows(self._energy, ocv.ndim)) * mirror, _ZERO)
+        if dt_h != 1.0:  # x / 1.0 == x exactly: the usual hour skips the division
+            e = e / dt_h
+        return np.minimum(p, e)
+
+
 def pack_ocv(cfg: FleetConfig, soc: np.ndarray) -> np.ndarray:
     """Pack open-circuit voltage, V."""
-    return cfg.cells_series * (cfg.ocv_a + cfg.ocv_b * np.asarray(soc))
-
-
-def _k_kwh(cfg: FleetConfig, soh: np.ndarray) -> np.ndarray:
-    """Charge capacity times cells in series, in kWh per volt of cell OCV."""
-    return cfg.capacity_ah * np.asarray(soh) * cfg.cells_series / 1000.0
+    return PackModel(cfg).ocv(np.asarray(soc))
 
 
 def stored_kwh(cfg: FleetConfig, soc: np.ndarray, soh: np.ndarray) -> np.ndarray:
     """Energy stored above SOC 0, kWh."""
-    soc = np.asarray(soc)
-    return _k_kwh(cfg, soh) * (cfg.ocv_a * soc + 0.5 * cfg.ocv_b * soc**2)
+    pack = PackModel(cfg)
+    return pack.k(np.asarray(soh)) * pack.integral(np.asarray(soc))
 
 
 def soc_after(
     cfg: FleetConfig, soc: np.ndarray, soh: np.ndarray, e_out_kwh: np.ndarray
 ) -> np.ndarray:
     """SOC after taking ``e_out_kwh`` out of the pack (negative: put in), exactly."""
-    k = _k_kwh(cfg, soh)
     target = np.maximum(stored_kwh(cfg, soc, soh) - np.asarray(e_out_kwh), 0.0)
-    a, b = cfg.ocv_a, cfg.ocv_b
-    if b == 0:
-        return target / (k * a)
-    # Solve k*(a*s + b*s^2/2) = target for s >= 0 (the numerically stable root).
-    return 2.0 * target / k / (a + np.sqrt(a * a + 2.0 * b * target / k))
+    pack = PackModel(cfg)
+    return pack.soc_at(pack.k(np.asarray(soh)), target)
 
 
 def capability_kw(
@@ -63,20 +122,25 @@ def capability_kw(
     """(discharge, charge) power each pack can sustain for ``dt_h`` hours, kW, battery side."""
     soc = np.asarray(soc, dtype=float)
     soh = np.asarray(soh, dtype=float)
-    ocv = pack_ocv(cfg, soc)
-    r = cfg.resistance_ohm
-    v_min = cfg.cells_series * cfg.cell_v_min
-    v_max = cfg.cells_series * cfg.cell_v_max
-    i_rate = cfg.c_rate * cfg.capacity_ah * soh
-    i_dis = np.maximum(np.minimum(i_rate, (ocv - v_min) / r), 0.0)
-    i_ch = np.maximum(np.minimum(i_rate, (v_max - ocv) / r), 0.0)
-    p_dis = (ocv - i_dis * r) * i_dis / 1000.0
-    p_ch = (ocv + i_ch * r) * i_ch / 1000.0
-    k = _k_kwh(cfg, soh)
-    e_now = k * (cfg.ocv_a * soc + 0.5 * cfg.ocv_b * soc**2)
-    e_dis = np.maximum(e_now - k * _poly(cfg, cfg.soc_min), 0.0)
-    e_ch = np.maximum(k * _poly(cfg, cfg.soc_max) - e_now, 0.0)
-    return np.minimum(p_dis, e_dis / dt_h), np.minimum(p_ch, e_ch / dt_h)
+    pack = PackModel(cfg)
+    k = pack.k(soh)
+    cap = pack.capability(soc, soh, k, k * pack.integral(soc), dt_h)
+    return cap[0, ...], cap[1, ...]
+
+
+_ZERO, _TWO, _KILO = np.array(0.0), np.array(2.0), np.array(1000.0)
+
+
+def _c(value: float) -> np.ndarray:
+    return np.array(float(value))
+
+
+@functools.cache
+def _rows(values: tuple[float, ...], ndim: int) -> np.ndarray:
+    """``values`` as a column that broadcasts one value over each row of a stacked array."""
+    column = np.array(values).reshape(len(values), *([1] * ndim))
+    column.flags.writeable = False
+    return column
 
 
 def _poly(cfg: FleetConfig, soc: float) -> float:

@@ -26,6 +26,10 @@ class FleetSupply:
         self.hubs = hubs
         self.p_max = np.array([h.p_max_kw for h in hubs], dtype=float)
         self.q_max = np.array([h.q_max_kvar for h in hubs], dtype=float)
+        self.pack = battery.PackModel(cfg)
+        self._drawn: tuple = (None,)
+        # stored_kwh at soc_floor is k times this (computed elementwise, as over a full array).
+        self._floor_integral = self.pack.integral(np.full(1, cfg.soc_floor))
         self.reset(seed)
 
     @property
@@ -34,14 +38,20 @@ class FleetSupply:
 
     def reset(self, seed: int) -> None:
         """Draw a new day's fleet: initial SOC and SOH, and the EVs' stay ranks."""
-        cfg, shape = self.cfg, self.shape
-        rng = np.random.default_rng(seed)
-        self.soc = rng.uniform(cfg.soc_initial_min, cfg.soc_initial_max, shape)
-        self.soh = rng.uniform(cfg.soh_initial_min, cfg.soh_initial_max, shape)
-        self.ranks = availability.stay_ranks(rng, *shape)
-        lost = 1.0 - self.soh
-        self.cal_loss = cfg.calendar_share * lost
-        self.cyc_loss = (1.0 - cfg.calendar_share) * lost
+        # An integer seed always draws the same fleet: keep the last one's draw.
+        if not isinstance(seed, int | np.integer) or self._drawn[0] != seed:
+            cfg, shape = self.cfg, self.shape
+            rng = np.random.default_rng(seed)
+            soc = rng.uniform(cfg.soc_initial_min, cfg.soc_initial_max, shape)
+            soh = rng.uniform(cfg.soh_initial_min, cfg.soh_initial_max, shape)
+            ranks = availability.stay_ranks(rng, *shape)
+            lost = 1.0 - soh
+            loss = np.stack([cfg.calendar_share * lost, (1.0 - cfg.calendar_share) * lost])
+            self._drawn = (seed, soc, soh, ranks, loss)
+        _, soc, soh, self.ranks, loss = self._drawn
+        self.soc, self.soh = soc.copy(), soh.copy()
+        #: Capacity lost so far, [calendar, cycle] (stacked: one ageing step does both).
+        self.loss = loss.copy()
         self.next_day()
 
     def next_day(self) -> None:
@@ -54,23 +64,49 @@ class FleetSupply:
         self.energy_out = np.zeros(len(self.hubs))
         self.energy_in = np.zeros(len(self.hubs))
         self.energy_drive = np.zeros(len(self.hubs))
+        self._n_plugged = -1  # no mask yet (reset draws new ranks, then comes here)
+        self._energy_for: tuple[np.ndarray, np.ndarray] | None = None
         self.start_hour(0, 0.0, 1.0)
 
     def start_hour(self, hour: int, participation: float, dt_h: float) -> None:
         """Plug in this hour's EVs and cache their capability for ``dt_h`` hours."""
         self.active = participation > 0
-        self.plugged = availability.plugged_mask(self.ranks, participation)
-        cap_dis, cap_ch = battery.capability_kw(self.cfg, self.soc, self.soh, dt_h)
-        self.cap_dis = np.where(self.plugged, cap_dis, 0.0)
-        self.cap_ch = np.where(self.plugged, cap_ch, 0.0)
-        self.p_dis_avail = self.cap_dis.sum(axis=1)
-        self.p_ch_avail = self.cap_ch.sum(axis=1)
+        n_plugged = availability.plugged_count(participation, self.cfg.evs_per_hub)
+        if n_plugged != self._n_plugged:  # else the same EVs as last hour: keep the mask
+            self.plugged = availability.plugged_mask(self.ranks, participation)
+            self._plugged_in = self.plugged.sum(axis=1)
+            self._n_plugged = n_plugged
+        if n_plugged == 0:  # np.where(False, capability, 0.0) is 0.0 whatever the capability
+            cap = np.zeros((2, *self.shape))
+        else:
+            k, stored = self._stored_kwh()
+            cap = self.pack.capability(self.soc, self.soh, k, stored, dt_h)
+            if n_plugged < self.cfg.evs_per_hub:  # np.where(True, x, 0.0) is x
+                cap = np.where(self.plugged, cap, 0.0)
+        self.cap_dis, self.cap_ch = cap[0], cap[1]
+        avail = cap.sum(axis=2)
+        self.p_dis_avail, self.p_ch_avail = avail[0], avail[1]
+        seen = avail.copy()
         self._view = FleetView(
-            plugged_in=self.plugged.sum(axis=1),
+            plugged_in=self._plugged_in.copy(),
             mean_soc=self.soc.sum(axis=1) / self.cfg.evs_per_hub,
-            p_discharge_avail_kw=self.p_dis_avail.copy(),
-            p_charge_avail_kw=self.p_ch_avail.copy(),
+            p_discharge_avail_kw=seen[0],
+            p_charge_avail_kw=seen[1],
         )
+
+    def _stored_kwh(self) -> tuple[np.ndarray, np.ndarray]:
+        """(k, stored kWh) of the packs as they are, computed once per SOC/SOH state.
+
+        The state arrays are replaced by each commit, never changed in place, so their
+        identity says whether the cached values still hold.
+        """
+        if self._energy_for is None or (
+            self._energy_for[0] is not self.soc or self._energy_for[1] is not self.soh
+        ):
+            k = self.pack.k(self.soh)
+            self._energy = (k, k * self.pack.integral(self.soc))
+            self._energy_for = (self.soc, self.soh)
+        return self._energy
 
     def view(self) -> FleetView:
         return self._view
@@ -89,40 +125,44 @@ class FleetSupply:
 
     def commit(self, dispatch: Dispatch, dt_h: float) -> dict[str, np.ndarray]:
         """Apply a dispatch for ``dt_h`` hours; per-hub columns for the results."""
-        cfg = self.cfg
+        cfg, n_hubs = self.cfg, len(self.hubs)
         p_hub = allocation.battery_power_kw(cfg, dispatch.p_kw, dispatch.q_kvar)
         p_hub = np.minimum(np.maximum(p_hub, -self.p_ch_avail), self.p_dis_avail)
+        k, stored = self._stored_kwh()
+        e_drive = self._driving_kwh(dt_h, k, stored)
         if np.any(p_hub != 0):
-            p_ev = allocation.split_over_evs(p_hub, self.cap_dis, self.cap_ch, self.soc, self.soh)
-            e_v2g = p_ev * dt_h
-        else:
-            e_v2g = np.zeros(self.shape)
-        e_drive = self._driving_kwh(dt_h)
+            e_v2g = allocation.split_over_evs(p_hub, self.cap_dis, self.cap_ch, self.soc, self.soh)
+            e_v2g *= dt_h
+            moved = e_v2g if e_drive is None else e_v2g + e_drive
+            out = np.maximum(e_v2g, 0.0).sum(axis=1)
+            into = np.maximum(-e_v2g, 0.0).sum(axis=1)
+        else:  # no V2G energy: e_v2g + e_drive == e_drive (driving energy is never -0.0)
+            moved = np.zeros(self.shape) if e_drive is None else e_drive
+            out, into = np.zeros(n_hubs), np.zeros(n_hubs)
         soc0 = self.soc
-        soc1 = battery.soc_after(cfg, soc0, self.soh, e_v2g + e_drive)
+        soc1 = self.pack.soc_at(k, np.maximum(stored - moved, 0.0))
         # Rounding only: a full-capability step lands on the bound to within 1e-15.
-        bounded = np.minimum(np.maximum(soc1, np.minimum(soc0, cfg.soc_min)), self._soc_hi_bound)
-        soc1 = np.minimum(np.where(self.plugged, bounded, soc1), 1.0)
+        if self._n_plugged > 0:  # else np.where(self.plugged, bounded, soc1) is soc1
+            lo = np.minimum(soc0, cfg.soc_min)
+            bounded = np.minimum(np.maximum(soc1, lo), self._soc_hi_bound)
+            soc1 = np.where(self.plugged, bounded, soc1)
+        soc1 = np.minimum(soc1, 1.0)
         self.soc_lo = np.minimum(self.soc_lo, soc1)
         self.soc_hi = np.maximum(self.soc_hi, soc1)
-        d_cal, d_cyc = ageing.soh_loss(
-            self.cal_loss,
-            self.cyc_loss,
+        wear = ageing.step_losses(
+            self.loss,
             0.5 * (soc0 + soc1),
             self.soc_hi - self.soc_lo,
-            np.abs(e_v2g + e_drive),
-            cfg.capacity_kwh,
-            dt_h,
-            cfg.temperature_c,
+            np.abs(moved),
+            capacity_kwh=cfg.capacity_kwh,
+            dt_h=dt_h,
+            t_c=cfg.temperature_c,
         )
         self._soc_hi_bound = np.maximum(soc1, cfg.soc_max)
         self.soc = soc1
-        self.cal_loss = self.cal_loss + d_cal
-        self.cyc_loss = self.cyc_loss + d_cyc
-        self.soh = self.soh - d_cal - d_cyc
-        out = np.maximum(e_v2g, 0.0).sum(axis=1)
-        into = np.maximum(-e_v2g, 0.0).sum(axis=1)
-        drive = e_drive.sum(axis=1)
+        self.loss = self.loss + wear
+        self.soh = self.soh - wear[0] - wear[1]
+        drive = np.zeros(n_hubs) if e_drive is None else e_drive.sum(axis=1)
         self.energy_out += out
         self.energy_in += into
         self.energy_drive += drive
@@ -140,16 +180,15 @@ class FleetSupply:
             "energy_out_kwh": out,
             "energy_in_kwh": into,
             "driving_kwh": drive,
-            "soh_loss": (d_cal + d_cyc).sum(axis=1) / n_ev,
+            "soh_loss": (wear[0] + wear[1]).sum(axis=1) / n_ev,
             "fleet_mean_soh": self.soh.sum(axis=1) / n_ev,
         }
 
-    def _driving_kwh(self, dt_h: float) -> np.ndarray:
-        """Energy each absent EV uses on the road this step (0 outside the V2G window)."""
+    def _driving_kwh(self, dt_h: float, k: np.ndarray, stored: np.ndarray) -> np.ndarray | None:
+        """Energy each absent EV uses on the road this step (``None``: nobody drives)."""
         if not self.active or self.cfg.driving_kw == 0:
-            return np.zeros(self.shape)
-        floor = battery.stored_kwh(self.cfg, np.full(self.shape, self.cfg.soc_floor), self.soh)
-        room = np.maximum(battery.stored_kwh(self.cfg, self.soc, self.soh) - floor, 0.0)
+            return None
+        room = np.maximum(stored - k * self._floor_integral, 0.0)
         return np.where(self.plugged, 0.0, np.minimum(self.cfg.driving_kw * dt_h, room))
 
     def summary(self) -> dict[str, float]:
@@ -167,5 +206,8 @@ class FleetSupply:
 
 
 def _masked_mean(x: np.ndarray, mask: np.ndarray, n: np.ndarray) -> np.ndarray:
+    total = (x * mask).sum(axis=1)
+    if n.all():  # every hub has EVs plugged in: no 0 / 0 to silence and replace
+        return total / n
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(n > 0, (x * mask).sum(axis=1) / n, np.nan)
+        return np.where(n > 0, total / n, np.nan)

@@ -104,3 +104,13 @@ def test_report_of_a_folder_that_is_no_run_creates_no_output(tmp_path):
     assert result.exit_code == 2
     assert "neither compare.json" in result.stderr
     assert not out.exists()
+
+
+def test_report_of_a_damaged_summary_is_a_clean_error(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "summary.json").write_text("{not json")
+    (run / "hourly.csv").write_text("hour\n0\n")
+    result = CliRunner().invoke(main, ["report", str(run)])
+    assert result.exit_code == 2
+    assert "cannot be read as a run summary" in result.stderr

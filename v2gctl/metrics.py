@@ -13,8 +13,6 @@ import numpy as np
 
 V_MIN = 0.95
 V_MAX = 1.05
-#: Keys of the paper's four figures in every summary (scripts rely on these names).
-PAPER_KEYS = ("mean", "min", "max", "violation_hours")
 #: Below this node voltage (pu) OpenDSS models every load as a constant impedance (its
 #: ``vlowpu``): the power flow still converges, at λ=20 too, but on a point a real feeder
 #: would never reach (it would have tripped). Such hours are counted and warned about.

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import base64
 import html
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,6 +22,7 @@ import numpy as np
 from v2gctl.comparison import BATTERY_KEYS, SavedRun, read_comparison
 from v2gctl.errors import ConfigError
 from v2gctl.paper import FIGURES
+from v2gctl.run_files import read_summary
 
 REPORT_FILE = "report.html"
 METRICS_FILE = "metrics.json"
@@ -49,7 +49,7 @@ def load_runs(run_dir: Path) -> tuple[dict[str, Any], list[SavedRun]]:
     if (run_dir / "compare.json").is_file():
         data, runs = read_comparison(run_dir)
     elif (run_dir / "summary.json").is_file() and (run_dir / "hourly.csv").is_file():
-        record = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
+        record = read_summary(run_dir)
         ev = bool(record.get("ev_constraints"))
         row = {
             "controller": record["controller"],

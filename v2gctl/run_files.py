@@ -14,6 +14,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from v2gctl.errors import ConfigError
 from v2gctl.outputs import write_csv, write_json
 from v2gctl.simulation import DayResult
 
@@ -50,4 +51,12 @@ def write_day(result: DayResult, folder: Path, prefix: str = "") -> None:
 
 
 def read_summary(folder: Path, prefix: str = "") -> dict[str, Any]:
-    return json.loads((folder / f"{prefix}summary.json").read_text(encoding="utf-8"))
+    """A day's ``summary.json`` as :func:`write_day` wrote it; a damaged one is a ConfigError."""
+    path = folder / f"{prefix}summary.json"
+    try:
+        record = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ConfigError(f"{path} cannot be read as a run summary ({exc})") from None
+    if not isinstance(record, dict) or not {"controller", "summary"} <= set(record):
+        raise ConfigError(f"{path} is not a v2gctl run summary (no controller and summary)")
+    return record

@@ -13,10 +13,11 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from v2gctl import comparison as cmp
+from v2gctl import simulation
 from v2gctl.cli import main
 from v2gctl.controllers.base import Controller, Observation
 from v2gctl.errors import ConfigError
-from v2gctl.simulation import DaySimulator, Scenario
+from v2gctl.simulation import Scenario
 
 PAPER_MILD = Scenario(profile="mild", hubs=("890",), ev_constraints=False)
 
@@ -62,22 +63,22 @@ def test_a_failing_plugin_is_an_error_row(mild: cmp.Comparison) -> None:
 
 
 def test_unbuildable_fleet_gives_error_rows_not_a_crash(monkeypatch: pytest.MonkeyPatch) -> None:
-    def no_fleet(self: DaySimulator) -> None:
+    def no_fleet(*args, **kwargs):  # type: ignore[no-untyped-def]
         raise ImportError("No module named 'v2gctl.fleet'")
 
-    monkeypatch.setattr(DaySimulator, "_make_supply", no_fleet)
+    monkeypatch.setattr(simulation, "make_supply", no_fleet)
     with pytest.raises(ImportError):
         cmp.run_comparison(PAPER_MILD, ["none"], ev_settings=(True, False))
     # The no-EV half cannot be built either here; with only the EV half failing it is recorded:
     monkeypatch.undo()
-    original = DaySimulator._make_supply
+    original = simulation.make_supply
 
-    def fleet_missing(self: DaySimulator):  # type: ignore[no-untyped-def]
-        if self.scenario.ev_constraints:
+    def fleet_missing(hubs, fleet, **kwargs):  # type: ignore[no-untyped-def]
+        if fleet is not None:
             raise ImportError("No module named 'v2gctl.fleet'")
-        return original(self)
+        return original(hubs, fleet, **kwargs)
 
-    monkeypatch.setattr(DaySimulator, "_make_supply", fleet_missing)
+    monkeypatch.setattr(simulation, "make_supply", fleet_missing)
     result = cmp.run_comparison(PAPER_MILD, ["none", "droop"])
     assert [(r.controller, r.ev_constraints, r.ok) for r in result.rows] == [
         ("none", False, True),

@@ -5,8 +5,12 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from v2gctl.errors import ConfigError
+
+if TYPE_CHECKING:
+    from v2gctl.engine import FeederEngine
 
 DEFAULT_P_MAX_KW = 500.0
 DEFAULT_Q_MAX_KVAR = 400.0
@@ -66,3 +70,21 @@ def make_hubs(
                 + ", ".join(sorted(valid))
             )
     return tuple(Hub(bus, p_max_kw, q_max_kvar) for bus in buses)
+
+
+def connect_hubs(
+    engine: FeederEngine,
+    hubs: str | Sequence[str],
+    *,
+    p_max_kw: float = DEFAULT_P_MAX_KW,
+    q_max_kvar: float = DEFAULT_Q_MAX_KVAR,
+    vminpu: float,
+) -> tuple[Hub, ...]:
+    """Parse and check a hub list against the engine's three-phase buses and add the hubs'
+    generators (OpenDSS voltage model ``vminpu``) to it."""
+    from v2gctl.engine import HubModel
+
+    buses = parse_hub_buses(hubs)
+    made = make_hubs(buses, engine.three_phase_buses(), p_max_kw=p_max_kw, q_max_kvar=q_max_kvar)
+    engine.add_hubs(buses, HubModel(vminpu=vminpu))
+    return made

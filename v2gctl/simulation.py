@@ -23,11 +23,11 @@ import pandas as pd
 from v2gctl.controllers.base import Controller, ControllerContext, Observation
 from v2gctl.engine import FeederEngine, HubModel
 from v2gctl.errors import ConfigError, SolveError
-from v2gctl.hubs import DEFAULT_P_MAX_KW, DEFAULT_Q_MAX_KVAR, Hub, make_hubs, parse_hub_buses
+from v2gctl.hubs import DEFAULT_P_MAX_KW, DEFAULT_Q_MAX_KVAR, Hub, connect_hubs
 from v2gctl.metrics import day_summary, hourly_metrics
 from v2gctl.profiles import DayProfile, load_profile
 from v2gctl.resources import resolve_feeder
-from v2gctl.supply import HubSupply, RatedSupply
+from v2gctl.supply import HubSupply, make_supply
 
 #: Closed-loop iteration limit per hour (a safety net; convergence is by tolerance).
 MAX_INNER_ITERATIONS = 500
@@ -101,14 +101,14 @@ class DaySimulator:
             profile = profile.scaled(scenario.load_scale)
         self.profile: DayProfile = profile
         self.engine = FeederEngine(self.feeder_path, regulators=scenario.regulators)
-        buses = parse_hub_buses(scenario.hubs)
-        self.hubs: tuple[Hub, ...] = make_hubs(
-            buses,
-            self.engine.three_phase_buses(),
+        self.hubs: tuple[Hub, ...] = connect_hubs(
+            self.engine,
+            scenario.hubs,
             p_max_kw=scenario.p_max_kw,
             q_max_kvar=scenario.q_max_kvar,
+            vminpu=scenario.hub_vminpu,
         )
-        self.engine.add_hubs(buses, HubModel(vminpu=scenario.hub_vminpu))
+        buses = [h.bus for h in self.hubs]
         self.hub_nodes = tuple(self.engine.node_indices(b) for b in buses)
         # Row h averages hub h's phases: hub voltages in one matrix product.
         self._hub_mean = np.zeros((len(buses), len(self.engine.node_names)))
@@ -117,14 +117,8 @@ class DaySimulator:
         self.p_max = np.array([h.p_max_kw for h in self.hubs])
         self.q_max = np.array([h.q_max_kvar for h in self.hubs])
         self._pq_max = np.column_stack([self.p_max, self.q_max])
-        self.supply: HubSupply = self._make_supply()
-
-    def _make_supply(self) -> HubSupply:
-        if not self.scenario.ev_constraints:
-            return RatedSupply(self.hubs)
-        from v2gctl.fleet import make_fleet_supply
-
-        return make_fleet_supply(self.scenario.fleet, self.hubs, seed=self.scenario.seed)
+        fleet = scenario.fleet if scenario.ev_constraints else None
+        self.supply: HubSupply = make_supply(self.hubs, fleet, seed=scenario.seed)
 
     def context(self, extras: Mapping[str, object] | None = None) -> ControllerContext:
         """The :class:`ControllerContext` for this scenario."""

@@ -84,3 +84,13 @@ class RatedSupply:
             "energy_discharged_kwh": round(float(energy[energy > 0].sum()), 6),
             "energy_charged_kwh": round(float(-energy[energy < 0].sum()), 6) + 0.0,
         }
+
+
+def make_supply(hubs: tuple[Hub, ...], fleet: str | None, *, seed: int = 0) -> HubSupply:
+    """The hubs' supply: the EV fleet file ``fleet`` (a name or path), or ``None`` for the
+    hub ratings alone (the paper's "no EV" case)."""
+    if fleet is None:
+        return RatedSupply(hubs)
+    from v2gctl.fleet import make_fleet_supply
+
+    return make_fleet_supply(fleet, hubs, seed=seed)

@@ -24,7 +24,7 @@ from v2gctl.controllers.base import (
     raise_unknown_options,
 )
 from v2gctl.errors import ConfigError
-from v2gctl.supply import HubSupply, RatedSupply
+from v2gctl.supply import HubSupply, make_supply
 
 #: How far (relative) the fleet the plan saw may differ from the one observed before the
 #: oracle re-solves the hour on what it observes.
@@ -89,11 +89,8 @@ class Oracle(Controller):
         return engine
 
     def _make_supply(self, seed: int) -> HubSupply:
-        if not self.context.ev_constraints:
-            return RatedSupply(self.context.hubs)
-        from v2gctl.fleet import make_fleet_supply
-
-        return make_fleet_supply(self.context.fleet, self.context.hubs, seed=seed)
+        ctx = self.context
+        return make_supply(ctx.hubs, ctx.fleet if ctx.ev_constraints else None, seed=seed)
 
     def planner(self, seed: int) -> Any:
         from v2gctl.optimal.plan import DayPlanner

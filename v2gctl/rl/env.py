@@ -25,11 +25,11 @@ import numpy as np
 
 from v2gctl.engine import FeederEngine, HubModel
 from v2gctl.errors import ConfigError, SolveError
-from v2gctl.hubs import DEFAULT_P_MAX_KW, DEFAULT_Q_MAX_KVAR, make_hubs, parse_hub_buses
+from v2gctl.hubs import DEFAULT_P_MAX_KW, DEFAULT_Q_MAX_KVAR, connect_hubs
 from v2gctl.resources import resolve_feeder
 from v2gctl.rl.observations import OBSERVATION_BOUNDS, get_observation
 from v2gctl.rl.rewards import get_reward, violation_sizes
-from v2gctl.supply import HubSupply, RatedSupply
+from v2gctl.supply import HubSupply, make_supply
 
 ENV_ID = "v2gctl/VoltageRegulation-v0"
 #: The paper's phase-1 range of the load multiplier.
@@ -87,15 +87,13 @@ class VoltageRegulationEnv(gym.Env):
         self.observation_fn = get_observation(observation)
         self.feeder_path = resolve_feeder(feeder)
         self.engine = FeederEngine(self.feeder_path, regulators=regulators)
-        buses = parse_hub_buses(hubs)
-        self.hubs = make_hubs(
-            buses, self.engine.three_phase_buses(), p_max_kw=p_max_kw, q_max_kvar=q_max_kvar
+        self.hubs = connect_hubs(
+            self.engine, hubs, p_max_kw=p_max_kw, q_max_kvar=q_max_kvar, vminpu=hub_vminpu
         )
-        self.engine.add_hubs(buses, HubModel(vminpu=hub_vminpu))
         self.p_max = np.array([h.p_max_kw for h in self.hubs])
         self.q_max = np.array([h.q_max_kvar for h in self.hubs])
         self.fleet = fleet
-        self.supply: HubSupply = self._make_supply()
+        self.supply: HubSupply = make_supply(self.hubs, fleet)
         n_hubs = len(self.hubs)
         self._zeros = np.zeros(n_hubs)
         size = self.observation_fn(np.ones(len(self.engine.node_names)), 1.0).size
@@ -114,13 +112,6 @@ class VoltageRegulationEnv(gym.Env):
     @property
     def hub_buses(self) -> tuple[str, ...]:
         return tuple(h.bus for h in self.hubs)
-
-    def _make_supply(self) -> HubSupply:
-        if self.fleet is None:
-            return RatedSupply(self.hubs)
-        from v2gctl.fleet import make_fleet_supply
-
-        return make_fleet_supply(self.fleet, self.hubs, seed=0)
 
     # -- the MDP ------------------------------------------------------------------------------
     def _idle_observation(self) -> np.ndarray:

@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 
 from v2gctl.fleet import FleetConfig, FleetSupply, make_fleet_supply
 from v2gctl.fleet.battery import stored_kwh
+from v2gctl.fleet.supply import HOURLY_COLUMNS
 from v2gctl.hubs import Hub
 
 HUBS = (Hub("890"), Hub("844", 300.0, 200.0))
@@ -43,7 +44,8 @@ def test_a_random_day_keeps_every_invariant(seed, hours, mode):
         plugged, soc0 = supply.plugged.copy(), supply.soc.copy()
         avail_dis, avail_ch = supply.p_dis_avail.copy(), supply.p_ch_avail.copy()
         soh_used = supply.soh.copy()
-        cols = supply.commit(d, 1.0)
+        supply.commit(d, 1.0)
+        cols = {key: values[-1] for key, values in supply.hourly_columns().items()}
         after = stored_kwh(cfg, supply.soc, soh_used).sum(axis=1)
         # Energy balance: stored energy change = V2G out - in + driving, to 1e-9 relative.
         moved = cols["energy_out_kwh"] - cols["energy_in_kwh"] + cols["driving_kwh"]
@@ -71,11 +73,13 @@ def test_no_request_no_energy_and_summary_keys():
     view = supply.view()
     assert view.plugged_in.tolist() == [136, 136]
     assert np.all(view.p_discharge_avail_kw > 1000)
-    cols = supply.commit(supply.limit(np.zeros(2), np.zeros(2)), 1.0)
+    supply.commit(supply.limit(np.zeros(2), np.zeros(2)), 1.0)
+    cols = supply.hourly_columns()
+    assert list(cols) == list(HOURLY_COLUMNS)
     for key in ("rho", "ev_plugged", "fleet_mean_soc", "p_avail_kw", "energy_out_kwh",
                 "energy_in_kwh", "soh_loss", "p_sup_kw", "q_sup_kvar"):  # fmt: skip
-        assert cols[key].shape == (2,)
-    assert cols["energy_out_kwh"].tolist() == [0.0, 0.0]
+        assert cols[key].shape == (1, 2)
+    assert cols["energy_out_kwh"].tolist() == [[0.0, 0.0]]
     summary = supply.summary()
     for key in ("energy_discharged_kwh", "energy_charged_kwh", "end_mean_soc", "soh_loss"):
         assert key in summary

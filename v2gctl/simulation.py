@@ -169,8 +169,6 @@ class DaySimulator:
         hub_v = np.zeros((n_hours, n_hubs))
         iterations = np.zeros(n_hours, dtype=int)
         settled = np.ones(n_hours, dtype=bool)
-        #: What the supply reports each hour (the same per-hub columns every hour).
-        records: list[dict[str, np.ndarray]] = []
         idle = supply.limit(zeros, zeros)
         hours = zip(
             np.asarray(profile.load_multiplier, dtype=float).tolist(),
@@ -195,7 +193,7 @@ class DaySimulator:
             setpoints[hour, 0], setpoints[hour, 1] = dispatch.p_kw, dispatch.q_kvar
             grid[hour] = engine.hub_output()
             np.matmul(self._hub_mean, v, out=hub_v[hour])
-            records.append(supply.commit(dispatch, 1.0))
+            supply.commit(dispatch, 1.0)
             if progress:
                 progress(hour)
         per_hub = {
@@ -209,9 +207,7 @@ class DaySimulator:
             "p_req_kw": actions[:, :, 0] * self.p_max,
             "q_req_kvar": actions[:, :, 1] * self.q_max,
         }
-        for key in records[0] if records else ():
-            # np.array of the hours' rows is np.stack, at half the cost for rows this small.
-            per_hub[key] = np.array([np.asarray(hour[key]) for hour in records])
+        per_hub.update(supply.hourly_columns())
         return self._result(controller, name, per_hub, iterations, settled, volts)
 
     def _control_hour(

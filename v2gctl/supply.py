@@ -41,8 +41,12 @@ class HubSupply(Protocol):
     def limit(self, p_req_kw: np.ndarray, q_req_kvar: np.ndarray) -> Dispatch:
         """Feasible setpoints for a request; no state changes (called many times an hour)."""
 
-    def commit(self, dispatch: Dispatch, dt_h: float) -> dict[str, np.ndarray]:
-        """Apply a dispatch for ``dt_h`` hours; per-hub columns for the results."""
+    def commit(self, dispatch: Dispatch, dt_h: float) -> None:
+        """Apply a dispatch for ``dt_h`` hours (once an hour, after the last ``limit``)."""
+
+    def hourly_columns(self) -> dict[str, np.ndarray]:
+        """Per-hub result columns for the hours committed since ``reset``, each of shape
+        ``(hours, n_hubs)``; the same keys every day."""
 
     def summary(self) -> dict[str, float]:
         """Day totals for the summary."""
@@ -74,9 +78,11 @@ class RatedSupply:
         q = np.minimum(np.maximum(q_req_kvar, self._q_min), self.q_max)
         return Dispatch(p, q, self._met)
 
-    def commit(self, dispatch: Dispatch, dt_h: float) -> dict[str, np.ndarray]:
+    def commit(self, dispatch: Dispatch, dt_h: float) -> None:
         self._p_kw.append(dispatch.p_kw * dt_h)
-        return {"rho": dispatch.rho}
+
+    def hourly_columns(self) -> dict[str, np.ndarray]:
+        return {"rho": np.ones((len(self._p_kw), len(self._met)))}
 
     def summary(self) -> dict[str, float]:
         energy = np.array(self._p_kw) if self._p_kw else np.zeros(1)

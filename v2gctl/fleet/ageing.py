@@ -10,15 +10,20 @@ with the cell voltage ``V = 3.3324 + 0.8263*SOC``:
   reference cell (an EV's throughput is scaled to it through equivalent full cycles),
   ``beta = 7.348e-3 * (V - 3.667)**2 + 7.6e-4 + 4.081e-3 * DoD`` per Ah**0.5.
 
-Both laws are power laws of an accumulated stressor, so each step advances a "virtual" time /
-throughput consistent with the loss so far (the state-update of BLAST-Lite): the rate of wear
-depends on how worn the battery already is. The initial loss ``1 - SOH0`` is split between the
-two mechanisms by ``calendar_share``. SOH is the remaining capacity fraction (per unit).
+Both laws are power laws ``q = r * x**p`` of an accumulated stressor ``x`` (days, Ah) whose
+rate ``r`` changes with SOC and DoD, so each step advances a "virtual" stressor consistent
+with the loss so far (the state update of BLAST-Lite): the rate of wear depends on how worn
+the battery already is. In closed form, ``q**(1/p)`` grows by ``r**(1/p) * dx`` per step, so
+the fleet keeps its state as ``u = q**(1/p)`` per law (:class:`AgeingState`), one addition a
+step instead of solving for the virtual stressor. The initial loss ``1 - SOH0`` is split
+between the two mechanisms by ``calendar_share``. SOH is the remaining capacity fraction,
+``1 - q_cal - q_cyc`` (per unit).
 """
 
 from __future__ import annotations
 
 import functools
+from typing import NamedTuple
 
 import numpy as np
 
@@ -39,7 +44,7 @@ REF_CELL_AH = 2.15  # Ah, the model's Sanyo UR18650E cell
 _V0, _V1 = np.array(3.3324), np.array(0.8263)
 _CAL_A, _CAL_B = np.array(CAL_A), np.array(CAL_B)
 _CYC_A, _CYC_V0, _CYC_C, _CYC_DOD = (np.array(x) for x in (CYC_A, CYC_V0, CYC_C, CYC_DOD))
-_REF_CELL_AH, _ZERO = np.array(REF_CELL_AH), np.array(0.0)
+_ZERO = np.array(0.0)
 
 
 def cell_voltage(soc: np.ndarray) -> np.ndarray:
@@ -57,11 +62,9 @@ def cycle_rate(soc: np.ndarray, dod: np.ndarray) -> np.ndarray:
     return _cycle_rate(cell_voltage(soc), dod)
 
 
-def _calendar_rate(
-    v: np.ndarray, temperature_c: float, out: np.ndarray | None = None
-) -> np.ndarray:
+def _calendar_rate(v: np.ndarray, temperature_c: float) -> np.ndarray:
     # np.maximum(x, 0.0) is np.clip(x, 0.0, None) without its overhead.
-    return np.multiply(np.maximum(_CAL_A * v + _CAL_B, _ZERO), _arrhenius(temperature_c), out=out)
+    return np.maximum(_CAL_A * v + _CAL_B, _ZERO) * _arrhenius(temperature_c)
 
 
 @functools.cache
@@ -70,39 +73,15 @@ def _arrhenius(temperature_c: float) -> np.ndarray:
     return np.array(np.exp(-CAL_EA / (temperature_c + 273.15)))
 
 
-def _cycle_rate(v: np.ndarray, dod: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    return np.add(_CYC_A * (v - _CYC_V0) ** 2 + _CYC_C, _CYC_DOD * np.asarray(dod), out=out)
+def _cycle_rate(v: np.ndarray, dod: np.ndarray) -> np.ndarray:
+    return _CYC_A * (v - _CYC_V0) ** 2 + _CYC_C + _CYC_DOD * np.asarray(dod)
 
 
 def power_law_step(loss: np.ndarray, dx: np.ndarray, rate: np.ndarray, p: float) -> np.ndarray:
     """Extra loss when ``loss = rate * x**p`` advances by ``dx`` (virtual-x update)."""
-    loss, rate, _ = np.broadcast_arrays(np.asarray(loss, dtype=float), rate, np.asarray(dx))
-    return power_law_steps(loss[None], (dx,), np.asarray(rate, dtype=float)[None], (p,))[0]
-
-
-def power_law_steps(
-    loss: np.ndarray, dxs: tuple[np.ndarray | float, ...], rate: np.ndarray, ps: tuple[float, ...]
-) -> np.ndarray:
-    """:func:`power_law_step` for stacked laws: row ``i`` advances by ``dxs[i]`` with ``ps[i]``.
-
-    Calendar and cycle ageing share every step but the two powers, so one call does both.
-    ``loss`` has the full shape: ``rate`` and each ``dxs[i]`` broadcast to it (or its rows).
-    One test covers all rows: the masked path gives the same numbers where the rate is > 0.
-    """
-    if rate.size and rate.min() > 0:  # the usual case, without the masking below
-        x = loss / rate
-        for i, (dx, p) in enumerate(zip(dxs, ps, strict=True)):
-            # x[i] is a scalar for 0-d laws, so they take numpy's scalar power, as before.
-            x[i] = (x[i] ** (1.0 / p) + dx) ** p
-        return np.maximum(rate * x - loss, _ZERO)
-    positive = rate > 0
-    x = loss / np.where(positive, rate, 1.0)
-    for i, p in enumerate(ps):
-        x[i] = x[i] ** (1.0 / p)
-    x = np.where(positive, x, 0.0)
-    for i, (dx, p) in enumerate(zip(dxs, ps, strict=True)):
-        x[i] = (x[i] + dx) ** p
-    return np.where(positive, np.maximum(rate * x - loss, 0.0), 0.0)
+    loss, rate, dx = (np.asarray(x, dtype=float) for x in (loss, rate, dx))
+    grown = (loss ** (1.0 / p) + rate ** (1.0 / p) * dx) ** p
+    return np.where(rate > 0, np.maximum(grown - loss, 0.0), 0.0)
 
 
 def soh_loss(
@@ -121,23 +100,94 @@ def soh_loss(
     ``capacity_kwh / 2`` of it is half an equivalent full cycle, i.e. ``REF_CELL_AH`` Ah.
     """
     cal, cyc, *stress = np.broadcast_arrays(cal_loss, cyc_loss, soc_mean, dod, throughput_kwh)
-    loss = np.stack([cal, cyc])
-    d = step_losses(loss, *stress, capacity_kwh=capacity_kwh, dt_h=dt_h, t_c=temperature_c)
+    state = AgeingState.from_losses(np.asarray(cal, dtype=float), np.asarray(cyc, dtype=float))
+    before = state.losses()
+    state.advance(*stress, capacity_kwh=capacity_kwh, dt_h=dt_h, t_c=temperature_c)
+    d = np.maximum(state.losses() - before, 0.0)
     return d[0], d[1]
 
 
-def step_losses(
-    loss: np.ndarray, *stress: np.ndarray, capacity_kwh: float, dt_h: float, t_c: float
-) -> np.ndarray:
-    """:func:`soh_loss` with the losses so far stacked, ``loss = [calendar, cycle]``.
+class AgeingState:
+    """Calendar and cycle losses of a set of batteries, kept as ``u = q**(1/p)`` per law.
 
-    ``stress`` is (soc_mean, dod, throughput_kwh), each of shape ``loss.shape[1:]`` (or
-    broadcasting to it).
+    One :meth:`advance` is one step of both laws, ``u += r**(1/p) * dx``. The arrays are
+    replaced, never changed in place, so the state may be shared with a copy.
     """
-    soc_mean, dod, throughput_kwh = stress
-    v = cell_voltage(soc_mean)  # both laws' voltage, computed once
-    rate = np.empty(loss.shape)
-    _calendar_rate(v, t_c, out=rate[0, ...])
-    _cycle_rate(v, dod, out=rate[1, ...])
-    ah = np.asarray(throughput_kwh) / capacity_kwh * _REF_CELL_AH
-    return power_law_steps(loss, (dt_h / 24.0, ah), rate, (CAL_P, CYC_P))
+
+    def __init__(self, u_cal: np.ndarray, u_cyc: np.ndarray) -> None:
+        self.u_cal, self.u_cyc = u_cal, u_cyc
+        self._q_cyc = np.sqrt(u_cyc)
+
+    @classmethod
+    def from_losses(cls, cal_loss: np.ndarray, cyc_loss: np.ndarray) -> AgeingState:
+        return cls(np.asarray(cal_loss) ** (1.0 / CAL_P), np.asarray(cyc_loss) ** (1.0 / CYC_P))
+
+    def losses(self) -> np.ndarray:
+        """``[q_cal, q_cyc]``, per unit of capacity."""
+        return np.stack([_three_quarters(self.u_cal), self._q_cyc])
+
+    def soh(self) -> np.ndarray:
+        """Remaining capacity fraction, ``1 - q_cal - q_cyc``."""
+        return _ONE - _three_quarters(self.u_cal) - self._q_cyc
+
+    def advance(
+        self,
+        soc_mean: np.ndarray,
+        dod: np.ndarray,
+        throughput_kwh: np.ndarray | None,
+        *,
+        capacity_kwh: float,
+        dt_h: float,
+        t_c: float,
+    ) -> None:
+        """Age by one step of ``dt_h`` hours at mean SOC ``soc_mean``, depth of discharge
+        ``dod`` and pack throughput ``throughput_kwh`` kWh (``None``: nothing moved)."""
+        c = _step_constants(capacity_kwh, dt_h, t_c)
+        # Calendar: alpha**(4/3) * days. alpha = max(CAL_A * V + CAL_B, 0) * arrhenius, with
+        # V linear in SOC: the constants are folded, and x**(4/3) is x * cbrt(x).
+        x = np.maximum(c.cal_slope * soc_mean + c.cal_offset, _ZERO)
+        self.u_cal = self.u_cal + x * np.cbrt(x) * c.cal_scale
+        if throughput_kwh is not None:
+            # Cycle: beta**2 * Ah of the reference cell (the EV's equivalent full cycles).
+            dv = c.cyc_slope * soc_mean + c.cyc_offset  # V - CYC_V0
+            beta = _CYC_A * (dv * dv) + _CYC_C + _CYC_DOD * np.asarray(dod)
+            ah = np.asarray(throughput_kwh) * c.ah_per_kwh
+            self.u_cyc = self.u_cyc + beta * beta * ah
+            self._q_cyc = np.sqrt(self.u_cyc)
+
+
+def _three_quarters(u: np.ndarray) -> np.ndarray:
+    """``u**0.75`` as ``sqrt(u) * sqrt(sqrt(u))`` (two square roots are cheaper than a power)."""
+    root = np.sqrt(u)
+    return root * np.sqrt(root)
+
+
+class _StepConstants(NamedTuple):
+    cal_slope: np.ndarray
+    cal_offset: np.ndarray
+    cal_scale: np.ndarray
+    cyc_slope: np.ndarray
+    cyc_offset: np.ndarray
+    ah_per_kwh: np.ndarray
+
+
+@functools.cache
+def _step_constants(capacity_kwh: float, dt_h: float, t_c: float) -> _StepConstants:
+    """The constants of one :meth:`AgeingState.advance` (0-d arrays), computed once."""
+    v0, v1 = float(_V0), float(_V1)
+    return _StepConstants(
+        *(
+            np.array(x)
+            for x in (
+                CAL_A * v1,
+                CAL_A * v0 + CAL_B,
+                float(_arrhenius(t_c)) ** (1.0 / CAL_P) * dt_h / 24.0,
+                v1,
+                v0 - CYC_V0,
+                REF_CELL_AH / capacity_kwh,
+            )
+        )
+    )
+
+
+_ONE = np.array(1.0)

@@ -43,17 +43,25 @@ def hub_dispatch(
     p_ch_avail_kw: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(P_sup kW, Q_sup kvar, rho) per hub for a request; positive P into the grid."""
+    p, q = np.asarray(p_req_kw, dtype=float), np.asarray(q_req_kvar, dtype=float)
+    if not (p.any() or q.any()):  # nothing asked: clipping would keep the zeros
+        return p.copy(), q.copy(), np.ones(p.shape)
     # np.minimum(np.maximum(...)) is np.clip (signed zeros and nan alike), at a third of the cost.
-    p = np.minimum(np.maximum(np.asarray(p_req_kw, dtype=float), -p_max_kw), p_max_kw)
-    q = np.minimum(np.maximum(np.asarray(q_req_kvar, dtype=float), -q_max_kvar), q_max_kvar)
+    p = np.minimum(np.maximum(p, -p_max_kw), p_max_kw)
+    q = np.minimum(np.maximum(q, -q_max_kvar), q_max_kvar)
     battery_q = cfg.reactive_power == "battery"
     s = np.hypot(p, q) if battery_q else np.abs(p)
+    if not s.any():  # no battery power needed (vars alone in inverter mode): rho = 1
+        return p, q, np.ones(s.shape)
     discharging = p >= 0
-    need = np.where(discharging, s / cfg.discharge_efficiency, s * cfg.charge_efficiency)
-    avail = np.where(discharging, p_dis_avail_kw, p_ch_avail_kw)
+    if discharging.all():  # np.where(True, a, b) is a
+        need, avail = s / cfg.discharge_efficiency, p_dis_avail_kw
+    else:
+        need = np.where(discharging, s / cfg.discharge_efficiency, s * cfg.charge_efficiency)
+        avail = np.where(discharging, p_dis_avail_kw, p_ch_avail_kw)
     short = need > avail  # implies need > 0
     if not short.any():  # rho = 1 everywhere, and 1.0 * x is x
-        return p, q, np.ones_like(need)
+        return p, q, np.ones(s.shape)
     # np.clip(x, 0.0, 1.0) but for -0.0, which cannot occur: avail >= +0.0 and need > 0.
     rho = np.minimum(
         np.maximum(np.divide(avail, need, out=np.ones_like(need), where=short), 0.0), 1.0

@@ -46,7 +46,7 @@ class PackModel:
         self._half_b = _c(0.5 * cfg.ocv_b)
         self._a2 = _c(cfg.ocv_a * cfg.ocv_a)
         self._two_b = _c(2.0 * cfg.ocv_b)
-        self._cap_ah = _c(cfg.capacity_ah)
+        self._kwh_per_volt = _c(cfg.capacity_ah * cfg.cells_series / 1000.0)
         self._i_rate = _c(cfg.c_rate * cfg.capacity_ah)
         self._r = _c(cfg.resistance_ohm)
         self._volts = (-cfg.cells_series * cfg.cell_v_min, cfg.cells_series * cfg.cell_v_max)
@@ -58,18 +58,19 @@ class PackModel:
 
     def k(self, soh: np.ndarray) -> np.ndarray:
         """Charge capacity times cells in series, in kWh per volt of cell OCV."""
-        return self._cap_ah * soh * self._cs / _KILO
+        return soh * self._kwh_per_volt
 
     def integral(self, soc: np.ndarray) -> np.ndarray:
         """The cell OCV integrated from SOC 0 to ``soc``, V: stored energy is ``k`` times it."""
-        return self._a * soc + self._half_b * soc**2
+        return soc * (self._a + self._half_b * soc)
 
     def soc_at(self, k: np.ndarray, stored: np.ndarray) -> np.ndarray:
         """The SOC at which packs with ``k`` store ``stored`` kWh (>= 0)."""
         if self.cfg.ocv_b == 0:
             return stored / (k * self._a)
-        # Solve k*(a*s + b*s^2/2) = stored for s >= 0 (the numerically stable root).
-        return _TWO * stored / k / (self._a + np.sqrt(self._a2 + self._two_b * stored / k))
+        # Solve a*s + b*s^2/2 = stored/k for s >= 0 (the numerically stable root).
+        y = stored / k
+        return _TWO * y / (self._a + np.sqrt(self._a2 + self._two_b * y))
 
     def capability(
         self, soc: np.ndarray, soh: np.ndarray, k: np.ndarray, stored: np.ndarray, dt_h: float

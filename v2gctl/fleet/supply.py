@@ -9,6 +9,8 @@ shape ``(n_hubs, evs_per_hub)``.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from v2gctl.controllers.base import FleetView
@@ -30,6 +32,8 @@ class FleetSupply:
         self._drawn: tuple = (None,)
         # stored_kwh at soc_floor is k times this (computed elementwise, as over a full array).
         self._floor_integral = self.pack.integral(np.full(1, cfg.soc_floor))
+        self._no_energy = np.zeros(len(hubs))
+        self._no_energy.flags.writeable = False
         self.reset(seed)
 
     @property
@@ -46,12 +50,15 @@ class FleetSupply:
             soh = rng.uniform(cfg.soh_initial_min, cfg.soh_initial_max, shape)
             ranks = availability.stay_ranks(rng, *shape)
             lost = 1.0 - soh
-            loss = np.stack([cfg.calendar_share * lost, (1.0 - cfg.calendar_share) * lost])
-            self._drawn = (seed, soc, soh, ranks, loss)
-        _, soc, soh, self.ranks, loss = self._drawn
-        self.soc, self.soh = soc.copy(), soh.copy()
-        #: Capacity lost so far, [calendar, cycle] (stacked: one ageing step does both).
-        self.loss = loss.copy()
+            wear = ageing.AgeingState.from_losses(
+                cfg.calendar_share * lost, (1.0 - cfg.calendar_share) * lost
+            )
+            self._drawn = (seed, soc, ranks, wear)
+        _, self.soc, self.ranks, wear = self._drawn
+        #: Capacity lost so far to calendar and cycle ageing (its arrays are replaced, never
+        #: changed in place: sharing the drawn state's is safe).
+        self.wear = ageing.AgeingState(wear.u_cal, wear.u_cyc)
+        self.soh = self.wear.soh()  # the drawn SOH, to rounding
         self.next_day()
 
     def next_day(self) -> None:
@@ -61,9 +68,8 @@ class FleetSupply:
         self.soc_lo = self.soc.copy()
         self.soc_hi = self.soc.copy()
         self._soc_hi_bound = np.maximum(self.soc, self.cfg.soc_max)
-        self.energy_out = np.zeros(len(self.hubs))
-        self.energy_in = np.zeros(len(self.hubs))
-        self.energy_drive = np.zeros(len(self.hubs))
+        self._log: list[_Hour] = []
+        self._v2g_for = -1  # the log length _v2g_energy last summed
         self._n_plugged = -1  # no mask yet (reset draws new ranks, then comes here)
         self._energy_for: tuple[np.ndarray, np.ndarray] | None = None
         self.start_hour(0, 0.0, 1.0)
@@ -84,15 +90,10 @@ class FleetSupply:
             if n_plugged < self.cfg.evs_per_hub:  # np.where(True, x, 0.0) is x
                 cap = np.where(self.plugged, cap, 0.0)
         self.cap_dis, self.cap_ch = cap[0], cap[1]
-        avail = cap.sum(axis=2)
+        self._avail = avail = cap.sum(axis=2)
         self.p_dis_avail, self.p_ch_avail = avail[0], avail[1]
-        seen = avail.copy()
-        self._view = FleetView(
-            plugged_in=self._plugged_in.copy(),
-            mean_soc=self.soc.sum(axis=1) / self.cfg.evs_per_hub,
-            p_discharge_avail_kw=seen[0],
-            p_charge_avail_kw=seen[1],
-        )
+        self._soc_seen = self.soc  # replaced by commit, never changed in place
+        self._view: FleetView | None = None  # built when a controller first asks
 
     def _stored_kwh(self) -> tuple[np.ndarray, np.ndarray]:
         """(k, stored kWh) of the packs as they are, computed once per SOC/SOH state.
@@ -109,6 +110,15 @@ class FleetSupply:
         return self._energy
 
     def view(self) -> FleetView:
+        """This hour's fleet as controllers see it (copies: they cannot change the state)."""
+        if self._view is None:
+            seen = self._avail.copy()
+            self._view = FleetView(
+                plugged_in=self._plugged_in.copy(),
+                mean_soc=self._soc_seen.sum(axis=1) / self.cfg.evs_per_hub,
+                p_discharge_avail_kw=seen[0],
+                p_charge_avail_kw=seen[1],
+            )
         return self._view
 
     def limit(self, p_req_kw: np.ndarray, q_req_kvar: np.ndarray) -> Dispatch:
@@ -123,22 +133,23 @@ class FleetSupply:
         )
         return Dispatch(p, q, rho)
 
-    def commit(self, dispatch: Dispatch, dt_h: float) -> dict[str, np.ndarray]:
-        """Apply a dispatch for ``dt_h`` hours; per-hub columns for the results."""
-        cfg, n_hubs = self.cfg, len(self.hubs)
-        p_hub = allocation.battery_power_kw(cfg, dispatch.p_kw, dispatch.q_kvar)
-        p_hub = np.minimum(np.maximum(p_hub, -self.p_ch_avail), self.p_dis_avail)
+    def commit(self, dispatch: Dispatch, dt_h: float) -> None:
+        """Apply a dispatch for ``dt_h`` hours: split it over the EVs, step SOC, age."""
+        cfg = self.cfg
         k, stored = self._stored_kwh()
         e_drive = self._driving_kwh(dt_h, k, stored)
-        if np.any(p_hub != 0):
+        if dispatch.p_kw.any() or dispatch.q_kvar.any():
+            p_hub = allocation.battery_power_kw(cfg, dispatch.p_kw, dispatch.q_kvar)
+            p_hub = np.minimum(np.maximum(p_hub, -self.p_ch_avail), self.p_dis_avail)
+        else:  # the formula gives +0.0 for a zero delivery
+            p_hub = self._no_energy
+        if p_hub.any():
             e_v2g = allocation.split_over_evs(p_hub, self.cap_dis, self.cap_ch, self.soc, self.soh)
             e_v2g *= dt_h
             moved = e_v2g if e_drive is None else e_v2g + e_drive
-            out = np.maximum(e_v2g, 0.0).sum(axis=1)
-            into = np.maximum(-e_v2g, 0.0).sum(axis=1)
         else:  # no V2G energy: e_v2g + e_drive == e_drive (driving energy is never -0.0)
+            e_v2g = None
             moved = np.zeros(self.shape) if e_drive is None else e_drive
-            out, into = np.zeros(n_hubs), np.zeros(n_hubs)
         soc0 = self.soc
         soc1 = self.pack.soc_at(k, np.maximum(stored - moved, 0.0))
         # Rounding only: a full-capability step lands on the bound to within 1e-15.
@@ -149,40 +160,67 @@ class FleetSupply:
         soc1 = np.minimum(soc1, 1.0)
         self.soc_lo = np.minimum(self.soc_lo, soc1)
         self.soc_hi = np.maximum(self.soc_hi, soc1)
-        wear = ageing.step_losses(
-            self.loss,
+        self.wear.advance(
             0.5 * (soc0 + soc1),
             self.soc_hi - self.soc_lo,
-            np.abs(moved),
+            None if e_v2g is None and e_drive is None else np.abs(moved),
             capacity_kwh=cfg.capacity_kwh,
             dt_h=dt_h,
             t_c=cfg.temperature_c,
         )
         self._soc_hi_bound = np.maximum(soc1, cfg.soc_max)
         self.soc = soc1
-        self.loss = self.loss + wear
-        self.soh = self.soh - wear[0] - wear[1]
-        drive = np.zeros(n_hubs) if e_drive is None else e_drive.sum(axis=1)
-        self.energy_out += out
-        self.energy_in += into
-        self.energy_drive += drive
-        n_plugged, n_ev = self._view.plugged_in, cfg.evs_per_hub
+        self.soh = self.wear.soh()
+        self._log.append(
+            _Hour(dispatch, p_hub, e_v2g, e_drive, soc1, self.soh, self.plugged,
+                  self._plugged_in, self.p_dis_avail, self.p_ch_avail)
+        )  # fmt: skip
+
+    def hourly_columns(self) -> dict[str, np.ndarray]:
+        """Per hour and hub since the day started: shape ``(hours, n_hubs)`` each.
+
+        The per-EV reductions (means, energy sums) run once over the day's stacked arrays:
+        numpy sums each row exactly as it would hour by hour.
+        """
+        log, n_ev = self._log, self.cfg.evs_per_hub
+        if not log:
+            return {key: np.zeros((0, len(self.hubs))) for key in HOURLY_COLUMNS}
+        soc = np.array([h.soc for h in log])
+        soh = np.array([self.soh_start] + [h.soh for h in log])
+        plugged = np.array([h.plugged for h in log])
+        n_plugged = np.array([h.plugged_in for h in log])
+        out, into = self._v2g_energy()
         return {
-            "rho": dispatch.rho,
+            "rho": np.array([h.dispatch.rho for h in log]),
             "ev_plugged": n_plugged,
-            "fleet_mean_soc": soc1.sum(axis=1) / n_ev,
-            "plugged_mean_soc": _masked_mean(soc1, self.plugged, n_plugged),
-            "p_avail_kw": self.p_dis_avail,
-            "p_charge_avail_kw": self.p_ch_avail,
-            "p_sup_kw": dispatch.p_kw,
-            "q_sup_kvar": dispatch.q_kvar,
-            "p_battery_kw": p_hub,
+            "fleet_mean_soc": soc.sum(axis=2) / n_ev,
+            "plugged_mean_soc": _masked_mean(soc, plugged, n_plugged),
+            "p_avail_kw": np.array([h.p_dis_avail for h in log]),
+            "p_charge_avail_kw": np.array([h.p_ch_avail for h in log]),
+            "p_sup_kw": np.array([h.dispatch.p_kw for h in log]),
+            "q_sup_kvar": np.array([h.dispatch.q_kvar for h in log]),
+            "p_battery_kw": np.array([h.p_hub for h in log]),
             "energy_out_kwh": out,
             "energy_in_kwh": into,
-            "driving_kwh": drive,
-            "soh_loss": (wear[0] + wear[1]).sum(axis=1) / n_ev,
-            "fleet_mean_soh": self.soh.sum(axis=1) / n_ev,
+            "driving_kwh": self._driving_energy(),
+            "soh_loss": (soh[:-1] - soh[1:]).sum(axis=2) / n_ev,
+            "fleet_mean_soh": soh[1:].sum(axis=2) / n_ev,
         }
+
+    def _v2g_energy(self) -> tuple[np.ndarray, np.ndarray]:
+        """(out of, into) the batteries through V2G per hour and hub, kWh."""
+        if self._v2g_for != len(self._log):  # the results and the summary both ask
+            zero = np.zeros(self.shape)
+            e = np.array([zero if h.e_v2g is None else h.e_v2g for h in self._log])
+            self._v2g = np.maximum(e, 0.0).sum(axis=2), np.maximum(-e, 0.0).sum(axis=2)
+            self._v2g_for = len(self._log)
+        return self._v2g
+
+    def _driving_energy(self) -> np.ndarray:
+        """Energy the absent EVs used on the road per hour and hub, kWh."""
+        zero = np.zeros(self.shape)
+        e = np.array([zero if h.e_drive is None else h.e_drive for h in self._log])
+        return e.sum(axis=2)
 
     def _driving_kwh(self, dt_h: float, k: np.ndarray, stored: np.ndarray) -> np.ndarray | None:
         """Energy each absent EV uses on the road this step (``None``: nobody drives)."""
@@ -193,10 +231,12 @@ class FleetSupply:
 
     def summary(self) -> dict[str, float]:
         """Day totals (battery side): V2G energy out and in, driving, SOC and SOH."""
+        out, into = self._v2g_energy() if self._log else (np.zeros(1), np.zeros(1))
+        drive = self._driving_energy() if self._log else np.zeros(1)
         return {
-            "energy_discharged_kwh": round(float(self.energy_out.sum()), 6),
-            "energy_charged_kwh": round(float(self.energy_in.sum()), 6),
-            "driving_energy_kwh": round(float(self.energy_drive.sum()), 6),
+            "energy_discharged_kwh": round(float(out.sum(axis=0).sum()), 6),
+            "energy_charged_kwh": round(float(into.sum(axis=0).sum()), 6),
+            "driving_energy_kwh": round(float(drive.sum(axis=0).sum()), 6),
             "start_mean_soc": round(float(self.soc_start.mean()), 6),
             "end_mean_soc": round(float(self.soc.mean()), 6),
             "soh_loss": float((self.soh_start - self.soh).mean()),
@@ -205,8 +245,43 @@ class FleetSupply:
         }
 
 
+class _Hour(NamedTuple):
+    """What one committed hour leaves for the results (references: arrays are never
+    changed in place after the commit)."""
+
+    dispatch: Dispatch
+    p_hub: np.ndarray
+    e_v2g: np.ndarray | None
+    e_drive: np.ndarray | None
+    soc: np.ndarray
+    soh: np.ndarray
+    plugged: np.ndarray
+    plugged_in: np.ndarray
+    p_dis_avail: np.ndarray
+    p_ch_avail: np.ndarray
+
+
+#: The keys of :meth:`FleetSupply.hourly_columns`, in the order of the results.
+HOURLY_COLUMNS = (
+    "rho",
+    "ev_plugged",
+    "fleet_mean_soc",
+    "plugged_mean_soc",
+    "p_avail_kw",
+    "p_charge_avail_kw",
+    "p_sup_kw",
+    "q_sup_kvar",
+    "p_battery_kw",
+    "energy_out_kwh",
+    "energy_in_kwh",
+    "driving_kwh",
+    "soh_loss",
+    "fleet_mean_soh",
+)
+
+
 def _masked_mean(x: np.ndarray, mask: np.ndarray, n: np.ndarray) -> np.ndarray:
-    total = (x * mask).sum(axis=1)
+    total = (x * mask).sum(axis=-1)
     if n.all():  # every hub has EVs plugged in: no 0 / 0 to silence and replace
         return total / n
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -118,3 +118,37 @@ def test_cli_simulate_with_ev_constraints(tmp_path):
     summary = json.loads(result.output)["summary"]
     assert summary["energy_discharged_kwh"] == 0.0 and summary["evs"] == 160
     assert summary["mean"] == pytest.approx(0.9634, abs=1e-3)  # idle hubs: the baseline
+
+
+def test_soc_moves_only_where_energy_moves():
+    """Outside the window nobody moves; in it, with no V2G, only the absent EVs drive."""
+    supply = FleetSupply(FleetConfig(evs_per_hub=40, driving_kw=8.0), HUBS, seed=3)
+    zeros = np.zeros(2)
+    soc0 = supply.soc.copy()
+    supply.start_hour(0, 0.0, 1.0)
+    supply.commit(supply.limit(zeros, zeros), 1.0)
+    assert np.array_equal(supply.soc, soc0)  # bit for bit, not just to rounding
+    supply.start_hour(1, 0.5, 1.0)
+    plugged, soh0 = supply.plugged.copy(), supply.soh.copy()
+    supply.commit(supply.limit(zeros, zeros), 1.0)
+    assert np.array_equal(supply.soc[plugged], soc0[plugged])
+    assert np.all(supply.soc[~plugged] < soc0[~plugged])
+    assert np.all(supply.soh < soh0)  # calendar ageing never stops
+    cols = supply.hourly_columns()
+    assert cols["driving_kwh"][0].tolist() == [0.0, 0.0] and np.all(cols["driving_kwh"][1] > 0)
+
+
+def test_hourly_columns_add_up_to_the_summary():
+    supply = FleetSupply(SMALL, HUBS, seed=2)
+    for h, ask in enumerate([0.0, 300.0, -200.0, 500.0, 0.0, -500.0]):
+        supply.start_hour(h, 0.7, 1.0)
+        supply.commit(supply.limit(np.full(2, ask), np.full(2, 0.3 * ask)), 1.0)
+    cols, summary = supply.hourly_columns(), supply.summary()
+    assert all(values.shape == (6, 2) for values in cols.values())
+    # Equal hubs' means add up to the fleet mean; SOH loss hour by hour to the day's.
+    n = SMALL.evs_per_hub
+    assert cols["soh_loss"].mean(axis=1).sum() == pytest.approx(summary["soh_loss"], rel=1e-9)
+    assert cols["energy_out_kwh"].sum() == pytest.approx(summary["energy_discharged_kwh"], abs=1e-6)
+    assert cols["energy_in_kwh"].sum() == pytest.approx(summary["energy_charged_kwh"], abs=1e-6)
+    assert np.allclose(cols["fleet_mean_soc"][-1], supply.soc.sum(axis=1) / n)
+    assert np.allclose(cols["fleet_mean_soh"][-1], supply.soh.sum(axis=1) / n)

@@ -133,7 +133,7 @@ class AgeingState:
     def advance(
         self,
         soc_mean: np.ndarray,
-        dod: np.ndarray,
+        dod: np.ndarray | None,
         throughput_kwh: np.ndarray | None,
         *,
         capacity_kwh: float,
@@ -141,7 +141,7 @@ class AgeingState:
         t_c: float,
     ) -> None:
         """Age by one step of ``dt_h`` hours at mean SOC ``soc_mean``, depth of discharge
-        ``dod`` and pack throughput ``throughput_kwh`` kWh (``None``: nothing moved)."""
+        ``dod`` and pack throughput ``throughput_kwh`` kWh (both ``None``: nothing moved)."""
         c = _step_constants(capacity_kwh, dt_h, t_c)
         # Calendar: alpha**(4/3) * days. alpha = max(CAL_A * V + CAL_B, 0) * arrhenius, with
         # V linear in SOC: the constants are folded, and x**(4/3) is x * cbrt(x).

@@ -35,26 +35,29 @@ class PackModel:
 
     numpy combines an array with a 0-d float64 array about a third faster than with a Python
     float, for the same float64 result; the fleet applies these formulas to every EV every
-    hour, so the constants are converted once. Each formula keeps its order of operations.
+    hour, so the constants are converted (and combined where a formula allows) once.
     """
 
     def __init__(self, cfg: FleetConfig) -> None:
         self.cfg = cfg
-        self._cs = _c(cfg.cells_series)
+        self._ocv0 = _c(cfg.cells_series * cfg.ocv_a)
+        self._ocv1 = _c(cfg.cells_series * cfg.ocv_b)
         self._a = _c(cfg.ocv_a)
-        self._b = _c(cfg.ocv_b)
         self._half_b = _c(0.5 * cfg.ocv_b)
         self._a2 = _c(cfg.ocv_a * cfg.ocv_a)
         self._two_b = _c(2.0 * cfg.ocv_b)
         self._kwh_per_volt = _c(cfg.capacity_ah * cfg.cells_series / 1000.0)
         self._i_rate = _c(cfg.c_rate * cfg.capacity_ah)
-        self._r = _c(cfg.resistance_ohm)
-        self._volts = (-cfg.cells_series * cfg.cell_v_min, cfg.cells_series * cfg.cell_v_max)
+        r, cells = cfg.resistance_ohm, cfg.cells_series
+        # Row constants of capability(): [discharge, charge].
+        self._per_ohm = (1.0 / r, -1.0 / r)
+        self._amps = (-cells * cfg.cell_v_min / r, cells * cfg.cell_v_max / r)
+        self._kilo_ohm = (-r / 1000.0, r / 1000.0)
         self._energy = (_poly(cfg, cfg.soc_min), _poly(cfg, cfg.soc_max))
 
     def ocv(self, soc: np.ndarray) -> np.ndarray:
         """Pack open-circuit voltage, V."""
-        return self._cs * (self._a + self._b * soc)
+        return self._ocv0 + self._ocv1 * soc
 
     def k(self, soh: np.ndarray) -> np.ndarray:
         """Charge capacity times cells in series, in kWh per volt of cell OCV."""
@@ -78,20 +81,18 @@ class PackModel:
         """:func:`capability_kw` as one array ``[discharge, charge]``, given ``k`` and ``stored``.
 
         Charging mirrors discharging (``v_max - ocv`` for ``ocv - v_min``, ``+ i*r`` for
-        ``- i*r``, ``e_full - e`` for ``e - e_empty``), so each step runs once on both rows.
-        The mirror multiplies by -1, which is exact, and a - b is a + (-b) in floating point,
-        so every number is the one the two separate formulas give.
+        ``- i*r``, ``e_full - e`` for ``e - e_empty``), so each step runs once on both rows,
+        with the divisions by ``r`` and by 1000 folded into the row constants.
         """
         ocv = self.ocv(soc)
-        mirror = _rows((1.0, -1.0), ocv.ndim)
+        shape = ocv.shape
         # Current: [min(i_rate, (ocv - v_min) / r), min(i_rate, (v_max - ocv) / r)], >= 0.
-        i = (ocv * mirror + _rows(self._volts, ocv.ndim)) / self._r
+        i = ocv * _rows(self._per_ohm, shape) + _rows(self._amps, shape)
         i = np.maximum(np.minimum(self._i_rate * soh, i), _ZERO)
-        # Power at the terminal voltage: [(ocv - i*r) * i, (ocv + i*r) * i] / 1000.
-        r = self.cfg.resistance_ohm
-        p = (ocv + i * _rows((-r, r), ocv.ndim)) * i / _KILO
+        # Power at the terminal voltage, kW: [(ocv - i*r) * i, (ocv + i*r) * i] / 1000.
+        p = (ocv * _MILLI + i * _rows(self._kilo_ohm, shape)) * i
         # Energy a whole step may move: [e - e(soc_min), e(soc_max) - e], >= 0.
-        e = np.maximum((stored - k * _rows(self._energy, ocv.ndim)) * mirror, _ZERO)
+        e = np.maximum((stored - k * _rows(self._energy, shape)) * _rows((1.0, -1.0), shape), _ZERO)
         if dt_h != 1.0:  # x / 1.0 == x exactly: the usual hour skips the division
             e = e / dt_h
         return np.minimum(p, e)
@@ -129,19 +130,25 @@ def capability_kw(
     return cap[0, ...], cap[1, ...]
 
 
-_ZERO, _TWO, _KILO = np.array(0.0), np.array(2.0), np.array(1000.0)
+_ZERO, _TWO, _MILLI = np.array(0.0), np.array(2.0), np.array(1e-3)
 
 
 def _c(value: float) -> np.ndarray:
     return np.array(float(value))
 
 
-@functools.cache
-def _rows(values: tuple[float, ...], ndim: int) -> np.ndarray:
-    """``values`` as a column that broadcasts one value over each row of a stacked array."""
-    column = np.array(values).reshape(len(values), *([1] * ndim))
-    column.flags.writeable = False
-    return column
+@functools.lru_cache(maxsize=64)
+def _rows(values: tuple[float, ...], shape: tuple[int, ...]) -> np.ndarray:
+    """``values[i]`` filling row ``i`` of a stacked array of ``(len(values), *shape)``.
+
+    Materialised rather than broadcast from a column: numpy combines two arrays of the same
+    shape about twice as fast as an array with a (2, 1, 1) column.
+    """
+    rows = np.empty((len(values), *shape))
+    for row, value in zip(rows, values, strict=True):
+        row.fill(value)
+    rows.flags.writeable = False
+    return rows
 
 
 def _poly(cfg: FleetConfig, soc: float) -> float:

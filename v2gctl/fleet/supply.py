@@ -148,10 +148,40 @@ class FleetSupply:
             e_v2g *= dt_h
             moved = e_v2g if e_drive is None else e_v2g + e_drive
         else:  # no V2G energy: e_v2g + e_drive == e_drive (driving energy is never -0.0)
-            e_v2g = None
-            moved = np.zeros(self.shape) if e_drive is None else e_drive
-        soc0 = self.soc
+            e_v2g, moved = None, e_drive
+        soc0 = soc1 = self.soc
+        if moved is not None:  # else no energy moved: SOC stays exactly where it is
+            soc1 = self._soc_step(k, stored, moved, v2g=e_v2g is not None)
+        self.wear.advance(
+            0.5 * (soc0 + soc1),
+            None if moved is None else self.soc_hi - self.soc_lo,
+            None if moved is None else np.abs(moved),
+            capacity_kwh=cfg.capacity_kwh,
+            dt_h=dt_h,
+            t_c=cfg.temperature_c,
+        )
+        self.soc = soc1
+        self.soh = self.wear.soh()
+        self._log.append(
+            _Hour(dispatch, p_hub, e_v2g, e_drive, soc1, self.soh, self.plugged,
+                  self._plugged_in, self.p_dis_avail, self.p_ch_avail)
+        )  # fmt: skip
+
+    def _soc_step(
+        self, k: np.ndarray, stored: np.ndarray, moved: np.ndarray, *, v2g: bool
+    ) -> np.ndarray:
+        """The SOC after ``moved`` kWh left each pack, exactly; records the day's SOC range.
+
+        Without V2G energy only the absent EVs drive: the plugged-in ones keep their SOC
+        exactly, and driving only discharges (never below ``soc_floor``).
+        """
+        cfg, soc0 = self.cfg, self.soc
         soc1 = self.pack.soc_at(k, np.maximum(stored - moved, 0.0))
+        if not v2g:
+            soc1 = np.where(self.plugged, soc0, soc1) if self._n_plugged > 0 else soc1
+            self.soc_lo = np.minimum(self.soc_lo, soc1)
+            self._soc_hi_bound = np.maximum(soc1, cfg.soc_max)
+            return soc1
         # Rounding only: a full-capability step lands on the bound to within 1e-15.
         if self._n_plugged > 0:  # else np.where(self.plugged, bounded, soc1) is soc1
             lo = np.minimum(soc0, cfg.soc_min)
@@ -160,21 +190,8 @@ class FleetSupply:
         soc1 = np.minimum(soc1, 1.0)
         self.soc_lo = np.minimum(self.soc_lo, soc1)
         self.soc_hi = np.maximum(self.soc_hi, soc1)
-        self.wear.advance(
-            0.5 * (soc0 + soc1),
-            self.soc_hi - self.soc_lo,
-            None if e_v2g is None and e_drive is None else np.abs(moved),
-            capacity_kwh=cfg.capacity_kwh,
-            dt_h=dt_h,
-            t_c=cfg.temperature_c,
-        )
         self._soc_hi_bound = np.maximum(soc1, cfg.soc_max)
-        self.soc = soc1
-        self.soh = self.wear.soh()
-        self._log.append(
-            _Hour(dispatch, p_hub, e_v2g, e_drive, soc1, self.soh, self.plugged,
-                  self._plugged_in, self.p_dis_avail, self.p_ch_avail)
-        )  # fmt: skip
+        return soc1
 
     def hourly_columns(self) -> dict[str, np.ndarray]:
         """Per hour and hub since the day started: shape ``(hours, n_hubs)`` each.

@@ -58,3 +58,16 @@ def test_voltage_limit_derates_near_empty_and_full():
 def test_healthier_batteries_can_do_more():
     p_new, _ = capability_kw(CFG, np.array([0.8, 0.8]), np.array([1.0, 0.7]), 0.1)
     assert p_new[0] > p_new[1]
+
+
+def test_capability_is_the_same_for_one_pack_and_for_a_fleet():
+    """0-d, 1-d and stacked inputs give the same numbers (the row constants fit every shape)."""
+    soc = np.array([[0.2, 0.5, 1.0], [0.95, 0.05, 0.7]])
+    soh = np.full_like(soc, 0.9)
+    fleet = np.stack(capability_kw(CFG, soc, soh, 1.0))
+    for idx in np.ndindex(soc.shape):
+        one = np.stack(capability_kw(CFG, soc[idx], soh[idx], 1.0))
+        row = np.stack(capability_kw(CFG, soc[idx[0]], soh[idx[0]], 1.0))[:, idx[1]]
+        assert np.array_equal(one, fleet[(slice(None), *idx)])
+        assert np.array_equal(row, one)
+    assert fleet[1, 0, 2] == 0.0 and fleet[1, 1, 0] == 0.0  # full: no charging

@@ -144,9 +144,7 @@ def _rows(values: tuple[float, ...], shape: tuple[int, ...]) -> np.ndarray:
     Materialised rather than broadcast from a column: numpy combines two arrays of the same
     shape about twice as fast as an array with a (2, 1, 1) column.
     """
-    rows = np.empty((len(values), *shape))
-    for row, value in zip(rows, values, strict=True):
-        row.fill(value)
+    rows = np.stack([np.full(shape, value) for value in values])
     rows.flags.writeable = False
     return rows
 

@@ -214,3 +214,17 @@ def test_collapsed_hours_are_flagged_and_warned(tmp_path):
     calm = invoke([*SIM, "--format", "json", "--output", tmp_path / "calm"])
     assert json.loads(calm.stdout)["summary"]["collapse_hours"] == 0
     assert calm.stderr == ""
+
+
+def test_compare_warns_once_per_distinct_collapse(tmp_path):
+    """Every run that shares the same collapsed hours is named on one warning line."""
+    rows = ["hour,load_multiplier,participation,v2g_active"]
+    rows += [f"{h},{20 if h == 5 else 1},0.5,0" for h in range(24)]
+    profile = tmp_path / "heavy.csv"
+    profile.write_text("\n".join(rows) + "\n")
+    result = invoke(["compare", "--profile", profile, "--controllers", "none,droop",
+                     "--format", "json", "--output", tmp_path / "c"])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    warnings = [line for line in result.stderr.splitlines() if "warning" in line]
+    assert len(warnings) == 1, warnings
+    assert warnings[0].startswith("v2gctl: warning: 4 runs (") and "hour(s) 5 (λ 20" in warnings[0]

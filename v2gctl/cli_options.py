@@ -126,12 +126,25 @@ def common_options(func: Callable[..., Any]) -> Callable[..., Any]:
     return wrapper
 
 
-def warn_if_collapsed(result: Any, label: str = "") -> None:
-    """On stderr, the hours of ``result`` (a DayResult) with a node below 0.5 pu, if any."""
-    if not result.summary.get("collapse_hours"):
-        return
+def warn_if_collapsed(*labelled: tuple[str, Any]) -> None:
+    """On stderr, the hours with a node below 0.5 pu of each ``(label, DayResult)``.
+
+    Runs with the same collapsed hours share one line, so a comparison warns once per
+    distinct collapse rather than once per controller.
+    """
     from v2gctl.metrics import collapse_warning
 
-    lam = result.columns["load_multiplier"][:: len(result.scenario.hubs)]
-    message = collapse_warning(result.voltage_matrix, result.node_names, lam)
-    click.echo(f"v2gctl: warning: {label}{message}", err=True)
+    labels: dict[str, list[str]] = {}
+    for label, result in labelled:
+        if result.summary.get("collapse_hours"):
+            lam = result.columns["load_multiplier"][:: len(result.scenario.hubs)]
+            message = collapse_warning(result.voltage_matrix, result.node_names, lam)
+            labels.setdefault(message, []).append(label)
+    for message, names in labels.items():
+        runs = [n for n in names if n]
+        who = (
+            f"{len(runs)} runs ({', '.join(runs)}): "
+            if len(runs) > 1
+            else "".join(f"{n}: " for n in runs)
+        )
+        click.echo(f"v2gctl: warning: {who}{message}", err=True)

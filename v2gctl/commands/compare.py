@@ -74,9 +74,7 @@ def compare(
     folder = prepare_output_dir(output, default, force=force)
     comparison = run_comparison(scenario, names, progress=_progress)
     save(comparison, folder)
-    for row in comparison.rows:
-        if row.result is not None:
-            warn_if_collapsed(row.result, f"{row.label}: ")
+    warn_if_collapsed(*((r.label, r.result) for r in comparison.rows if r.result is not None))
     if fmt == "json":
         click.echo(json.dumps([r.as_dict() for r in comparison.rows], sort_keys=True))
     elif fmt == "csv":

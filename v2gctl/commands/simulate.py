@@ -65,7 +65,7 @@ def simulate(
     folder = prepare_output_dir(output, default, force=force)
     result = sim.run(ctrl, name=controller)
     write_day(result, folder)
-    warn_if_collapsed(result)
+    warn_if_collapsed(("", result))
     if fmt == "json":
         click.echo(json.dumps(tables.day_json(result, folder), sort_keys=True))
     elif fmt == "csv":

@@ -95,3 +95,8 @@ def test_train_same_seed_same_weights_and_stdout(tmp_path):
     meta_a, meta_b = (json.loads(f["policy.json"]) for f in (a, b))
     meta_a.pop("train_wall_s"), meta_b.pop("train_wall_s")
     assert meta_a == meta_b
+
+
+def test_multi_day_simulate_same_seed_same_bytes(tmp_path):
+    args = ["simulate", "--controller", "droop", "--days", "3", "--seed", "2", "--format", "json"]
+    assert_same(twice(tmp_path, args))

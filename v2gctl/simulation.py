@@ -25,6 +25,7 @@ from v2gctl.engine import FeederEngine, HubModel
 from v2gctl.errors import ConfigError, SolveError
 from v2gctl.hubs import DEFAULT_P_MAX_KW, DEFAULT_Q_MAX_KVAR, Hub, connect_hubs
 from v2gctl.metrics import day_summary, hourly_metrics
+from v2gctl.multiday import MAX_DAYS
 from v2gctl.profiles import DayProfile, load_profile
 from v2gctl.resources import resolve_feeder
 from v2gctl.supply import HubSupply, make_supply
@@ -151,12 +152,20 @@ class DaySimulator:
         *,
         name: str = "",
         progress: Callable[[int], None] | None = None,
+        next_day: bool = False,
     ) -> DayResult:
-        """Simulate the 24-hour day with ``controller`` (reset with the scenario's seed)."""
+        """Simulate the 24-hour day with ``controller`` (reset with the scenario's seed).
+
+        ``next_day``: the supply is not reset but goes on from the last day's state (the
+        fleet's wear, after its overnight charge; see :meth:`run_days`).
+        """
         seed = self.scenario.seed
         controller.reset(seed)
         engine, supply, profile, n_hubs = self.engine, self.supply, self.profile, len(self.hubs)
-        supply.reset(seed)
+        if next_day:
+            supply.next_day()
+        else:
+            supply.reset(seed)
         # Every day starts from the flat state, so it does not depend on earlier runs.
         engine.flat_start()
         zeros = np.zeros(n_hubs)
@@ -209,6 +218,32 @@ class DaySimulator:
         }
         per_hub.update(supply.hourly_columns())
         return self._result(controller, name, per_hub, iterations, settled, volts)
+
+    def run_days(
+        self,
+        controller: Controller,
+        days: int,
+        *,
+        name: str = "",
+        on_day: Callable[[int, DayResult], None] | None = None,
+    ) -> list[DayResult]:
+        """``days`` consecutive days: the fleet's SOH and wear carry over from day to day.
+
+        Every morning starts with each EV back at (at least) its first morning's SOC:
+        overnight charging behind the meter, whose energy and cycle wear the day's summary
+        counts (``overnight_charge_kwh``). Day 1 is :meth:`run`'s day. Each day's
+        ``meta["day"]`` is its number; ``on_day(day, result)`` is called after each.
+        """
+        if isinstance(days, bool) or not isinstance(days, int) or not 1 <= days <= MAX_DAYS:
+            raise ConfigError(f"days {days!r} must be an integer in [1, {MAX_DAYS}]")
+        results = []
+        for day in range(1, days + 1):
+            result = self.run(controller, name=name, next_day=day > 1)
+            result.meta["day"] = day
+            results.append(result)
+            if on_day:
+                on_day(day, result)
+        return results
 
     def _control_hour(
         self, controller: Controller, hour: int, lam: float, v_idle: np.ndarray

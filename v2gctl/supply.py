@@ -32,6 +32,9 @@ class HubSupply(Protocol):
     def reset(self, seed: int) -> None:
         """Start a new day from the initial state drawn with ``seed``."""
 
+    def next_day(self) -> None:
+        """Start the next day from the state the last one left (multi-day runs)."""
+
     def start_hour(self, hour: int, participation: float, dt_h: float) -> None:
         """Plug in the EVs available this hour."""
 
@@ -66,6 +69,9 @@ class RatedSupply:
 
     def reset(self, seed: int) -> None:
         self._p_kw = []
+
+    def next_day(self) -> None:
+        self._p_kw = []  # nothing carries over: a rated hub has no state
 
     def start_hour(self, hour: int, participation: float, dt_h: float) -> None:
         return None

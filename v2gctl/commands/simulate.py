@@ -14,6 +14,7 @@ from v2gctl.cli_options import (
     scenario_options,
     warn_if_collapsed,
 )
+from v2gctl.multiday import MAX_DAYS
 
 
 @click.command()
@@ -31,18 +32,27 @@ from v2gctl.cli_options import (
     metavar="KEY=VALUE",
     help="Controller option, repeatable (e.g. --option curve=ieee1547-b).",
 )
+@click.option(
+    "--days",
+    type=click.IntRange(1, MAX_DAYS),
+    default=1,
+    show_default=True,
+    help="Consecutive days on one fleet: SOH carries over and every EV recharges overnight to "
+    "its first morning's SOC. Writes days.csv (a row per day); the other files are the last day.",
+)
 @click.option("--output", type=click.Path(), help="Output folder (default v2gctl-runs/...).")
 @click.option("--force", is_flag=True, help="Overwrite a non-empty --output folder.")
 @common_options
 def simulate(
     controller: str,
     controller_options: tuple[str, ...],
+    days: int,
     output: str | None,
     force: bool,
     fmt: str,
     **kw: Any,
 ) -> None:
-    """Simulate one 24-hour day and write the hourly results."""
+    """Simulate one 24-hour day (or --days N in a row) and write the hourly results."""
     from v2gctl import tables
     from v2gctl.outputs import DEFAULT_ROOT, prepare_output_dir, slug
     from v2gctl.run_files import write_day
@@ -60,15 +70,33 @@ def simulate(
             scenario.profile.split("/")[-1],
             "-".join(scenario.hubs),
             "ev" if scenario.ev_constraints else "noev",
+            *([f"{days}d"] if days > 1 else []),
         )
     )
     folder = prepare_output_dir(output, default, force=force)
-    result = sim.run(ctrl, name=controller)
+    if days == 1:
+        result = sim.run(ctrl, name=controller)
+        write_day(result, folder)
+        warn_if_collapsed(("", result))
+        if fmt == "json":
+            click.echo(json.dumps(tables.day_json(result, folder), sort_keys=True))
+        elif fmt == "csv":
+            click.echo(result.hourly.to_csv(index=False, float_format="%.6g"), nl=False)
+        else:
+            tables.print_day(result, folder)
+        return
+    from v2gctl.multiday import days_frame
+    from v2gctl.outputs import write_csv
+
+    results = sim.run_days(ctrl, days, name=controller)
+    result, frame = results[-1], days_frame(results)
+    write_csv(folder / "days.csv", frame)
     write_day(result, folder)
-    warn_if_collapsed(("", result))
+    warn_if_collapsed(*((f"day {r.meta['day']}", r) for r in results))
     if fmt == "json":
-        click.echo(json.dumps(tables.day_json(result, folder), sort_keys=True))
+        record = {**tables.day_json(result, folder), "days": frame.to_dict(orient="records")}
+        click.echo(json.dumps(record, sort_keys=True))
     elif fmt == "csv":
-        click.echo(result.hourly.to_csv(index=False, float_format="%.6g"), nl=False)
+        click.echo(frame.to_csv(index=False, float_format="%.6g"), nl=False)
     else:
-        tables.print_day(result, folder)
+        tables.print_days(frame, folder)

@@ -59,12 +59,24 @@ class FleetSupply:
         #: changed in place: sharing the drawn state's is safe).
         self.wear = ageing.AgeingState(wear.u_cal, wear.u_cyc)
         self.soh = self.wear.soh()  # the drawn SOH, to rounding
-        self.next_day()
+        self._morning_soc = self.soc
+        self.next_day(recharge=False)
 
-    def next_day(self) -> None:
-        """Start a new day with the fleet as it is (SOC, SOH and wear carry over)."""
-        self.soc_start = self.soc.copy()
+    def next_day(self, *, recharge: bool = True) -> None:
+        """Start a new day with the fleet as it is: SOH and wear carry over.
+
+        ``recharge``: overnight, behind the meter, every EV below its first morning's SOC (the
+        seed's draw) charges back to it; the energy (battery side) is the day's
+        ``overnight_charge_kwh`` and its throughput ages the packs (cycle ageing; the night's
+        calendar ageing is already in the day's 24 hours). Without it SOC carries over too.
+        """
+        #: SOH at the end of the last day: the day's ``soh_loss`` counts the night's wear too.
         self.soh_start = self.soh.copy()
+        self.overnight_kwh = np.zeros(len(self.hubs))
+        if recharge:
+            self._recharge_overnight()
+        self.soc_start = self.soc.copy()
+        self._soh_morning = self.soh  # where the hourly SOH losses start
         self.soc_lo = self.soc.copy()
         self.soc_hi = self.soc.copy()
         self._soc_hi_bound = np.maximum(self.soc, self.cfg.soc_max)
@@ -73,6 +85,26 @@ class FleetSupply:
         self._n_plugged = -1  # no mask yet (reset draws new ranks, then comes here)
         self._energy_for: tuple[np.ndarray, np.ndarray] | None = None
         self.start_hour(0, 0.0, 1.0)
+
+    def _recharge_overnight(self) -> None:
+        """Charge every EV below its first morning's SOC back to it (see :meth:`next_day`)."""
+        target = np.maximum(self.soc, self._morning_soc)
+        k, stored = self._stored_kwh()
+        energy = np.maximum(k * self.pack.integral(target) - stored, 0.0)
+        if not energy.any():
+            return
+        # The day's cycle closes: its depth runs from the day's lowest SOC to the target.
+        dod = np.maximum(self.soc_hi, target) - self.soc_lo
+        self.wear.advance(
+            0.5 * (self.soc + target),
+            dod,
+            energy,
+            capacity_kwh=self.cfg.capacity_kwh,
+            dt_h=0.0,
+            t_c=self.cfg.temperature_c,
+        )
+        self.soc, self.soh = target, self.wear.soh()
+        self.overnight_kwh = energy.sum(axis=1)
 
     def start_hour(self, hour: int, participation: float, dt_h: float) -> None:
         """Plug in this hour's EVs and cache their capability for ``dt_h`` hours."""
@@ -203,7 +235,7 @@ class FleetSupply:
         if not log:
             return {key: np.zeros((0, len(self.hubs))) for key in HOURLY_COLUMNS}
         soc = np.array([h.soc for h in log])
-        soh = np.array([self.soh_start] + [h.soh for h in log])
+        soh = np.array([self._soh_morning] + [h.soh for h in log])
         plugged = np.array([h.plugged for h in log])
         n_plugged = np.array([h.plugged_in for h in log])
         out, into = self._v2g_energy()
@@ -254,6 +286,7 @@ class FleetSupply:
             "energy_discharged_kwh": round(float(out.sum(axis=0).sum()), 6),
             "energy_charged_kwh": round(float(into.sum(axis=0).sum()), 6),
             "driving_energy_kwh": round(float(drive.sum(axis=0).sum()), 6),
+            "overnight_charge_kwh": round(float(self.overnight_kwh.sum()), 6),
             "start_mean_soc": round(float(self.soc_start.mean()), 6),
             "end_mean_soc": round(float(self.soc.mean()), 6),
             "soh_loss": float((self.soh_start - self.soh).mean()),

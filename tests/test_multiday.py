@@ -107,3 +107,19 @@ def test_cli_days_bad_values_are_one_line_errors(bad):
     assert result.exit_code == 2
     lines = result.output.strip().splitlines()
     assert len(lines) == 1 and "--days" in lines[0]
+
+
+def test_report_of_a_multi_day_folder_has_the_days_figure(tmp_path):
+    out = tmp_path / "run"
+    args = ["simulate", "--controller", "droop", "--days", "3", "--format", "json"]
+    assert CliRunner().invoke(main, [*args, "--output", str(out)]).exit_code == 0
+    result = CliRunner().invoke(main, ["report", str(out)])
+    assert result.exit_code == 0, result.output
+    assert (out / "figures" / "days.png").stat().st_size > 1000
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["days"]["days"] == 3 and metrics["days"]["violation_hours"] == 33
+    assert metrics["days"]["last_end_mean_soh"] < metrics["days"]["first_end_mean_soh"]
+    (out / "days.csv").write_text("not,a\n")
+    bad = CliRunner().invoke(main, ["report", str(out), "--force"])
+    assert bad.exit_code == 2 and "is not a days table" in bad.output
+    assert len(bad.output.strip().splitlines()) == 1

@@ -181,6 +181,28 @@ def hub_power_figure(
     return fig
 
 
+def days_figure(
+    days: Sequence[int],
+    violation_hours: Sequence[float],
+    end_soh: Sequence[float] | None = None,
+) -> Any:
+    """A multi-day run (``simulate --days``): violation hours per day and the fleet's SOH."""
+    with _style():
+        fig, axes = new_figure(3.2 if end_soh is not None else 2.0, 2 if end_soh is not None else 1)
+        top = axes[0] if end_soh is not None else axes
+        day = np.asarray(days, dtype=float)
+        hours = np.asarray(violation_hours, dtype=float)
+        top.step(day, hours, where="mid", color="tab:red")
+        top.set_ylabel("Violation hours")
+        top.set_ylim(0, max(float(hours.max()), 1.0) + 1)
+        top.yaxis.get_major_locator().set_params(integer=True)
+        if end_soh is not None:
+            axes[1].plot(day, np.asarray(end_soh, dtype=float), color="tab:green")
+            axes[1].set_ylabel("Fleet mean SOH")
+        (axes[-1] if end_soh is not None else axes).set_xlabel("Day")
+    return fig
+
+
 def heatmap_figure(voltages: np.ndarray, node_names: Sequence[str], title: str = "") -> Any:
     """Node x hour voltage map on a fixed scale (0.80-1.10 pu, white at 1.0 pu).
 

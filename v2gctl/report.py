@@ -129,6 +129,19 @@ def read_monitor(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return frame["l"].cumsum().to_numpy(float), frame["r"].to_numpy(float)
 
 
+def _read_days(path: Path) -> Any:
+    """``days.csv`` of a multi-day simulate folder; a damaged one is a ConfigError."""
+    import pandas as pd
+
+    try:
+        frame = pd.read_csv(path)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path} is not a days table ({exc})") from None
+    if not {"day", "violation_hours"} <= set(frame.columns) or frame.empty:
+        raise ConfigError(f"{path} is not a days table (columns day, violation_hours expected)")
+    return frame
+
+
 def build_report(
     run_dir: Path,
     output: Path | None = None,
@@ -208,6 +221,18 @@ def build_report(
         add(f"{prefix}voltage_map", f"Node voltages: {label}",
             fg.heatmap_figure(run.voltages.to_numpy(), list(run.voltages.columns), label),
             "Voltage of every node by hour; 0.95 and 1.05 pu marked on the bar.")  # fmt: skip
+    days_info = None
+    if (Path(run_dir) / "days.csv").is_file():  # simulate --days N
+        days = _read_days(Path(run_dir) / "days.csv")
+        soh = days.get("end_mean_soh")
+        add("days", f"{len(days)} days on one fleet",
+            fg.days_figure(days["day"], days["violation_hours"], soh),
+            "Violation hours per day and the fleet's mean SOH at the end of each day "
+            "(days.csv).")  # fmt: skip
+        days_info = {"days": len(days), "violation_hours": int(days["violation_hours"].sum())}
+        if soh is not None:
+            days_info |= {"first_end_mean_soh": float(soh.iloc[0]),
+                          "last_end_mean_soh": float(soh.iloc[-1])}  # fmt: skip
     training_info = None
     if monitor is not None:
         steps, rewards = read_monitor(monitor)
@@ -220,6 +245,8 @@ def build_report(
             "last_mean_reward": round(float(rewards[-10:].mean()), 6),
         }
     metrics = _metrics(data, runs, report, training_info)
+    if days_info is not None:
+        metrics["days"] = days_info
     write_json(report.metrics, metrics)
     atomic_write_text(report.html, _html(data, metrics, sections))
     return report

@@ -123,3 +123,13 @@ def test_report_of_a_multi_day_folder_has_the_days_figure(tmp_path):
     bad = CliRunner().invoke(main, ["report", str(out), "--force"])
     assert bad.exit_code == 2 and "is not a days table" in bad.output
     assert len(bad.output.strip().splitlines()) == 1
+
+
+def test_collapsed_days_share_one_warning_line(tmp_path):
+    args = ["simulate", "--profile", "aggressive", "--days", "8", "--format", "csv"]
+    result = CliRunner().invoke(main, [*args, "--output", str(tmp_path / "a")])
+    assert result.exit_code == 0, result.output
+    warnings = [line for line in result.stderr.splitlines() if "warning" in line]
+    assert len(warnings) == 1
+    assert warnings[0].startswith("v2gctl: warning: 8 days (day 1, day 2, day 3, …, day 7, day 8)")
+    assert len(result.stdout.strip().splitlines()) == 9  # header + a row per day

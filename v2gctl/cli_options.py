@@ -126,25 +126,31 @@ def common_options(func: Callable[..., Any]) -> Callable[..., Any]:
     return wrapper
 
 
-def warn_if_collapsed(*labelled: tuple[str, Any]) -> None:
-    """On stderr, the hours with a node below 0.5 pu of each ``(label, DayResult)``.
-
-    Runs with the same collapsed hours share one line, so a comparison warns once per
-    distinct collapse rather than once per controller.
-    """
+def collapse_message(result: Any) -> str | None:
+    """The warning for ``result`` (a DayResult) if a node fell below 0.5 pu, else ``None``."""
+    if not result.summary.get("collapse_hours"):
+        return None
     from v2gctl.metrics import collapse_warning
 
+    lam = result.columns["load_multiplier"][:: len(result.scenario.hubs)]
+    return collapse_warning(result.voltage_matrix, result.node_names, lam)
+
+
+def warn_if_collapsed(*labelled: tuple[str, str | None], noun: str = "runs") -> None:
+    """On stderr, each distinct :func:`collapse_message` once, naming the runs that share it.
+
+    ``labelled`` holds ``(label, message)`` pairs (``None``: that run did not collapse); a
+    comparison or a multi-day run so warns once per distinct collapse, not once per run.
+    """
     labels: dict[str, list[str]] = {}
-    for label, result in labelled:
-        if result.summary.get("collapse_hours"):
-            lam = result.columns["load_multiplier"][:: len(result.scenario.hubs)]
-            message = collapse_warning(result.voltage_matrix, result.node_names, lam)
+    for label, message in labelled:
+        if message is not None:
             labels.setdefault(message, []).append(label)
     for message, names in labels.items():
         runs = [n for n in names if n]
-        who = (
-            f"{len(runs)} runs ({', '.join(runs)}): "
-            if len(runs) > 1
-            else "".join(f"{n}: " for n in runs)
-        )
+        shown = runs if len(runs) <= 6 else [*runs[:3], "…", *runs[-2:]]
+        if len(runs) > 1:
+            who = f"{len(runs)} {noun} ({', '.join(shown)}): "
+        else:
+            who = "".join(f"{n}: " for n in runs)
         click.echo(f"v2gctl: warning: {who}{message}", err=True)

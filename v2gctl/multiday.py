@@ -19,11 +19,15 @@ if TYPE_CHECKING:
 MAX_DAYS = 3650
 
 
-def days_frame(results: Sequence[DayResult]) -> pd.DataFrame:
-    """One row per day: its number, then every summary figure of that day."""
+def day_row(result: DayResult, day: int | None = None) -> dict[str, Any]:
+    """A day's row of :func:`days_frame`: its number, then every figure of its summary."""
+    return {"day": result.meta.get("day", day), **result.summary}
+
+
+def days_frame(results: Sequence[DayResult | dict[str, Any]]) -> pd.DataFrame:
+    """One row per day (results, or their :func:`day_row` rows)."""
     import pandas as pd
 
-    rows: list[dict[str, Any]] = [
-        {"day": r.meta.get("day", i + 1), **r.summary} for i, r in enumerate(results)
-    ]
-    return pd.DataFrame(rows)
+    return pd.DataFrame(
+        [r if isinstance(r, dict) else day_row(r, i + 1) for i, r in enumerate(results)]
+    )

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -219,31 +219,27 @@ class DaySimulator:
         per_hub.update(supply.hourly_columns())
         return self._result(controller, name, per_hub, iterations, settled, volts)
 
-    def run_days(
-        self,
-        controller: Controller,
-        days: int,
-        *,
-        name: str = "",
-        on_day: Callable[[int, DayResult], None] | None = None,
-    ) -> list[DayResult]:
+    def run_days(self, controller: Controller, days: int, *, name: str = "") -> list[DayResult]:
+        """``days`` consecutive days on one fleet, as a list (see :meth:`iter_days`)."""
+        return list(self.iter_days(controller, days, name=name))
+
+    def iter_days(
+        self, controller: Controller, days: int, *, name: str = ""
+    ) -> Iterator[DayResult]:
         """``days`` consecutive days: the fleet's SOH and wear carry over from day to day.
 
         Every morning starts with each EV back at (at least) its first morning's SOC:
         overnight charging behind the meter, whose energy and cycle wear the day's summary
         counts (``overnight_charge_kwh``). Day 1 is :meth:`run`'s day. Each day's
-        ``meta["day"]`` is its number; ``on_day(day, result)`` is called after each.
+        ``meta["day"]`` is its number. A generator, so that a long run need not keep every
+        day's tables.
         """
         if isinstance(days, bool) or not isinstance(days, int) or not 1 <= days <= MAX_DAYS:
             raise ConfigError(f"days {days!r} must be an integer in [1, {MAX_DAYS}]")
-        results = []
         for day in range(1, days + 1):
             result = self.run(controller, name=name, next_day=day > 1)
             result.meta["day"] = day
-            results.append(result)
-            if on_day:
-                on_day(day, result)
-        return results
+            yield result
 
     def _control_hour(
         self, controller: Controller, hour: int, lam: float, v_idle: np.ndarray

@@ -10,6 +10,7 @@ import click
 
 from v2gctl.cli_options import (
     build_scenario,
+    collapse_message,
     common_options,
     scenario_options,
     warn_if_collapsed,
@@ -74,7 +75,9 @@ def compare(
     folder = prepare_output_dir(output, default, force=force)
     comparison = run_comparison(scenario, names, progress=_progress)
     save(comparison, folder)
-    warn_if_collapsed(*((r.label, r.result) for r in comparison.rows if r.result is not None))
+    warn_if_collapsed(
+        *((r.label, collapse_message(r.result)) for r in comparison.rows if r.result is not None)
+    )
     if fmt == "json":
         click.echo(json.dumps([r.as_dict() for r in comparison.rows], sort_keys=True))
     elif fmt == "csv":

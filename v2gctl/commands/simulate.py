@@ -9,6 +9,7 @@ import click
 
 from v2gctl.cli_options import (
     build_scenario,
+    collapse_message,
     common_options,
     parse_options,
     scenario_options,
@@ -77,7 +78,7 @@ def simulate(
     if days == 1:
         result = sim.run(ctrl, name=controller)
         write_day(result, folder)
-        warn_if_collapsed(("", result))
+        warn_if_collapsed(("", collapse_message(result)))
         if fmt == "json":
             click.echo(json.dumps(tables.day_json(result, folder), sort_keys=True))
         elif fmt == "csv":
@@ -85,14 +86,17 @@ def simulate(
         else:
             tables.print_day(result, folder)
         return
-    from v2gctl.multiday import days_frame
+    from v2gctl.multiday import day_row, days_frame
     from v2gctl.outputs import write_csv
 
-    results = sim.run_days(ctrl, days, name=controller)
-    result, frame = results[-1], days_frame(results)
+    rows, collapsed = [], []
+    for result in sim.iter_days(ctrl, days, name=controller):  # keeps only the last day
+        rows.append(day_row(result))
+        collapsed.append((f"day {result.meta['day']}", collapse_message(result)))
+    frame = days_frame(rows)
     write_csv(folder / "days.csv", frame)
     write_day(result, folder)
-    warn_if_collapsed(*((f"day {r.meta['day']}", r) for r in results))
+    warn_if_collapsed(*collapsed, noun="days")
     if fmt == "json":
         record = {**tables.day_json(result, folder), "days": frame.to_dict(orient="records")}
         click.echo(json.dumps(record, sort_keys=True))

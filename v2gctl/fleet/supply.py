@@ -3,8 +3,10 @@
 Per hour the simulation calls ``start_hour`` (plug in the EVs available, compute their power
 capability for the hour), then ``limit`` as often as it likes (pure: the paper's rho scaling
 against the cached capability), then ``commit`` once (split the hub's battery power over its
-EVs, step SOC exactly, drive the absent EVs, age every battery). State lives in arrays of
-shape ``(n_hubs, evs_per_hub)``.
+EVs, step SOC exactly, drive the absent EVs, age every battery). At the end of the day
+``hourly_columns`` reduces the committed hours to the per-hub result columns in one pass, and
+``next_day`` starts the next day on the same fleet (overnight recharge, wear carried over).
+State lives in arrays of shape ``(n_hubs, evs_per_hub)``.
 """
 
 from __future__ import annotations

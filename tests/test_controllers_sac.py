@@ -107,3 +107,19 @@ def test_shipped_one_hub_policy_matches_droop_on_the_aggressive_day():
     sac, droop = _day(("890",), "aggressive", "sac"), _day(("890",), "aggressive", "droop")
     assert sac["mean"] == pytest.approx(droop["mean"], abs=0.005)
     assert sac["min"] == pytest.approx(droop["min"], abs=0.005)
+
+
+@pytest.mark.slow
+def test_shipped_day_policy_beats_the_paper_policy_under_ev_limits():
+    """Trained on fleet days, it keeps energy for later hours: fewer violation hours with EVs."""
+    sim = DaySimulator(Scenario(hubs=("890",), profile="mild", ev_constraints=True))
+    day = sim.run(sim.make_controller("sac", {"policy": "day"}), name="sac").summary
+    paper = sim.run(sim.make_controller("sac"), name="sac").summary
+    assert day["violation_hours"] < paper["violation_hours"]
+    assert day["max"] <= 1.05
+
+
+def test_the_default_shipped_policy_is_the_papers_phase_one():
+    sim = DaySimulator(Scenario(hubs=("890",), ev_constraints=False))
+    assert sim.make_controller("sac").policy.metadata.get("episode", "random") == "random"
+    assert sim.make_controller("sac", {"policy": "day"}).policy.metadata["episode"] == "day"

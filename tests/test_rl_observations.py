@@ -16,10 +16,13 @@ voltages = arrays(np.float64, st.integers(1, 40), elements=st.floats(0.3, 1.3))
 
 @given(voltages, st.floats(0.1, 4.0))
 def test_every_observation_is_float32_and_one_entry_per_node(v, lam):
-    for fn in OBSERVATIONS.values():
-        obs = fn(v, lam)
+    """Voltage-only observations: one entry per node; day-fleet adds the hour and 2 per hub."""
+    p_max = np.array([500.0, 300.0])
+    for name, fn in OBSERVATIONS.items():
+        obs = fn(v, lam, hour=5, fleet=None, p_max_kw=p_max)
         assert obs.dtype == np.float32
-        assert obs.shape == v.shape
+        extra = 1 + 2 * len(p_max) if name == "day-fleet" else 0
+        assert obs.shape == (v.size + extra,)
 
 
 def test_centered_maps_the_band_onto_minus_one_to_one():
@@ -34,5 +37,5 @@ def test_centered_preserves_the_order_of_voltages(v):
 
 
 def test_unknown_observation_names_the_valid_ones():
-    with pytest.raises(ConfigError, match="centered, paper"):
+    with pytest.raises(ConfigError, match="centered, day-fleet, paper"):
         get_observation("pixels")

@@ -53,7 +53,7 @@ def test_raising_every_node_towards_the_band_raises_the_reward(v0, dv):
 
 
 def test_unknown_reward_names_the_valid_ones():
-    with pytest.raises(ConfigError, match="energy_aware, mean_aware, paper"):
+    with pytest.raises(ConfigError, match="energy_aware, hours, mean_aware, paper"):
         get_reward("nope")
 
 

@@ -23,9 +23,23 @@ from v2gctl.cli_options import FORMATS
     help="Seed of SAC and the env: the same seed gives the same weights.",
 )
 @click.option(
-    "--reward", default="paper", show_default=True, help="paper, mean_aware or energy_aware."
+    "--reward",
+    default="paper",
+    show_default=True,
+    help="paper, mean_aware, energy_aware or hours.",
 )
-@click.option("--observation", default="paper", show_default=True, help="paper or centered.")
+@click.option(
+    "--observation", default="paper", show_default=True, help="paper, centered or day-fleet."
+)
+@click.option(
+    "--episode",
+    type=click.Choice(["random", "day"]),
+    default="random",
+    show_default=True,
+    help="random: the paper's env, a new λ each step; day: one simulated day per episode "
+    "with the EV fleet in the loop (use with --reward hours --observation day-fleet).",
+)
+@click.option("--fleet", default="default", show_default=True, help="Fleet file of --episode day.")
 @click.option("--lam-min", type=float, default=0.1, show_default=True, help="Lowest λ drawn.")
 @click.option("--lam-max", type=float, default=4.0, show_default=True, help="Highest λ drawn.")
 @click.option("--episode-length", type=int, default=100, show_default=True, help="Steps/episode.")

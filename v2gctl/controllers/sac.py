@@ -1,6 +1,7 @@
 """Phase 2: a trained SAC policy deployed as a controller (``--controller sac``).
 
-The policy is the one shipped in ``policies/`` for the scenario's feeder and hub set, or
+The policy is the one shipped in ``policies/`` for the scenario's feeder and hub set (the
+paper's phase 1; ``--option policy=day`` for the one trained on fleet days), or
 ``--option policy=PATH`` (a ``.json`` or ``.pt`` written by ``v2gctl train --phase1``). The
 observation is built from the hour's idle solve by the same function as in training, and the
 deterministic action (the actor's mean, squashed) is returned. With EV constraints on, the day
@@ -18,8 +19,9 @@ from v2gctl.controllers.base import raise_unknown_options as _reject
 from v2gctl.errors import ConfigError
 
 
-def find_shipped_policy(feeder: str, hubs: tuple[str, ...]) -> Path:
-    """The shipped policy trained for this feeder master file and hub list (in order)."""
+def find_shipped_policy(feeder: str, hubs: tuple[str, ...], episode: str = "random") -> Path:
+    """The shipped policy trained for this feeder master file and hub list (in order), on
+    ``episode`` episodes (``random``: the paper's phase 1; ``day``: fleet days)."""
     from v2gctl.resources import shipped_dir
     from v2gctl.rl.policy_files import read_metadata
 
@@ -27,18 +29,28 @@ def find_shipped_policy(feeder: str, hubs: tuple[str, ...]) -> Path:
     offered = []
     for meta_path in sorted(folder.glob("*.json")):
         meta = read_metadata(meta_path)
+        if meta.get("episode", "random") != episode:
+            continue
         offered.append(f"{Path(meta['feeder_master']).name}:{','.join(meta['hubs'])}")
         if meta["feeder_master"] == Path(feeder).name and tuple(meta["hubs"]) == hubs:
             return meta_path
+    how = " --episode day --reward hours --observation day-fleet" if episode == "day" else ""
+    kind = "fleet-day " if episode == "day" else ""
     raise ConfigError(
-        f"no shipped SAC policy for feeder {Path(feeder).name} with hubs {','.join(hubs)}; "
-        f"shipped: {'; '.join(offered) or 'none'} (train one: v2gctl train --phase1 "
-        f"--hubs {','.join(hubs)}, then --option policy=RUN/policy.json)"
+        f"no shipped {kind}SAC policy for feeder {Path(feeder).name} with hubs "
+        f"{','.join(hubs)}; shipped: {'; '.join(offered) or 'none'} (train one: v2gctl train "
+        f"--phase1 --hubs {','.join(hubs)}{how}, then --option policy=RUN/policy.json)"
     )
 
 
+#: ``--option policy=`` names of the shipped policies, by the episodes they were trained on.
+SHIPPED_KINDS = {"paper": "random", "day": "day"}
+
+
 class SACController(Controller):
-    """Deterministic SAC actor; options: ``policy=PATH`` (default: the shipped one)."""
+    """Deterministic SAC actor; option ``policy``: ``paper`` (default; the shipped phase-1
+    policy), ``day`` (the shipped policy trained on fleet days, ``train --episode day``) or a
+    ``.json``/``.pt`` path."""
 
     description = "SAC policy (phase 2): shipped for hubs 890 and 890,844,832,830,860"
 
@@ -47,10 +59,11 @@ class SACController(Controller):
         _reject(type(self).__name__, options, ("policy",))
         from v2gctl.rl.policy_files import check_compatible, load_policy
 
-        if "policy" in options:
-            path = Path(options["policy"]).expanduser()
+        choice = options.get("policy", "paper")
+        if choice in SHIPPED_KINDS:
+            path = find_shipped_policy(context.feeder, context.hub_buses, SHIPPED_KINDS[choice])
         else:
-            path = find_shipped_policy(context.feeder, context.hub_buses)
+            path = Path(choice).expanduser()
         self.policy = load_policy(path)
         check_compatible(
             self.policy.metadata,
@@ -61,4 +74,9 @@ class SACController(Controller):
         )
 
     def act(self, observation: Observation) -> np.ndarray:
-        return self.policy.act(observation.node_voltages_pu, observation.load_multiplier)
+        return self.policy.act(
+            observation.node_voltages_pu,
+            observation.load_multiplier,
+            hour=observation.hour,
+            fleet=observation.fleet,
+        )

@@ -1,12 +1,16 @@
 """Reinforcement learning: the Gymnasium environment, rewards, observations, SAC training.
 
-Importing :mod:`v2gctl.rl` registers ``v2gctl/VoltageRegulation-v0`` with gymnasium. Torch and
+Importing :mod:`v2gctl.rl` registers ``v2gctl/VoltageRegulation-v0`` (the paper's MDP) and
+``v2gctl/VoltageRegulationDay-v0`` (day episodes with the EV fleet) with gymnasium. Torch and
 stable-baselines3 are imported only by :mod:`v2gctl.rl.training` and
 :mod:`v2gctl.rl.policy_files`, inside the functions that need them.
 """
 
+from v2gctl.rl import day_env
+from v2gctl.rl.day_env import DAY_ENV_ID, DayFleetEnv
 from v2gctl.rl.env import ENV_ID, VoltageRegulationEnv, register
 
 register()
+day_env.register()
 
-__all__ = ["ENV_ID", "VoltageRegulationEnv"]
+__all__ = ["DAY_ENV_ID", "ENV_ID", "DayFleetEnv", "VoltageRegulationEnv"]

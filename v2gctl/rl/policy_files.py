@@ -155,13 +155,23 @@ class LoadedPolicy:
     actor: Any
     path: Path
 
-    def act(self, voltages_pu: np.ndarray, load_multiplier: float) -> np.ndarray:
-        """Deterministic action (n_hubs, 2) for one idle-solve voltage vector."""
+    def act(
+        self,
+        voltages_pu: np.ndarray,
+        load_multiplier: float,
+        *,
+        hour: int = 0,
+        fleet: Any = None,
+    ) -> np.ndarray:
+        """Deterministic action (n_hubs, 2) for one idle-solve voltage vector (and, for the
+        ``day-fleet`` observation, the hour and the fleet view)."""
         import torch
 
         fn = get_observation(self.metadata["observation"])
         lo, hi = OBSERVATION_BOUNDS[self.metadata["observation"]]
-        obs = np.clip(fn(voltages_pu, load_multiplier), lo, hi).astype(np.float32)
+        p_max = np.full(len(self.metadata["hubs"]), float(self.metadata.get("p_max_kw", 500.0)))
+        raw = fn(voltages_pu, load_multiplier, hour=hour, fleet=fleet, p_max_kw=p_max)
+        obs = np.clip(raw, lo, hi).astype(np.float32)
         with torch.no_grad():
             a = self.actor(torch.as_tensor(obs[None, :]), deterministic=True)
         return np.clip(a.numpy()[0].astype(np.float64), -1.0, 1.0).reshape(-1, 2)

@@ -6,7 +6,11 @@ from the *hourly feeder mean* of the node voltages, while its reward counts each
 violation; ``mean_aware`` adds the mean's violation to the paper's reward, so the agent is told
 about the figure it is judged by. ``energy_aware`` also charges for battery power (|P|; reactive
 power costs the batteries nothing), so the agent prefers vars and spends an EV fleet's energy
-where it buys the most voltage.
+where it buys the most voltage. ``hours`` scores what the tables count, one hour at a time:
++10 when the feeder mean is in the band, minus 100 x the mean's violation, minus 10 x the
+hubs' apparent power used (sum of hypot(P/P_max, Q/Q_max): with EVs vars cost battery power
+too), so an hour already in the band is worth no energy and a fleet keeps it for the hours it
+can fix (the day episodes of :mod:`v2gctl.rl.day_env`).
 """
 
 from __future__ import annotations
@@ -61,10 +65,25 @@ def energy_aware_reward(voltages_pu: np.ndarray, action: np.ndarray | None = Non
     return mean_aware_reward(voltages_pu) - ENERGY_WEIGHT * used
 
 
+#: ``hours``: reward of an hour whose feeder mean is in the band, and the cost of power.
+HOUR_BONUS = 10.0
+HOURS_ENERGY_WEIGHT = 10.0
+
+
+def hours_reward(voltages_pu: np.ndarray, action: np.ndarray | None = None) -> float:
+    """+10 if the feeder mean is in the band, -100 x its violation, -10 x power used."""
+    mean = float(np.mean(np.asarray(voltages_pu, dtype=np.float64)))
+    excess = float(violation_sizes(np.array([mean]))[0])
+    used = 0.0 if action is None else float(np.hypot(*np.asarray(action).T).sum())
+    bonus = HOUR_BONUS if excess == 0 else 0.0
+    return bonus - VIOLATION_WEIGHT * excess - HOURS_ENERGY_WEIGHT * used
+
+
 REWARDS: dict[str, RewardFn] = {
     "paper": paper_reward,
     "mean_aware": mean_aware_reward,
     "energy_aware": energy_aware_reward,
+    "hours": hours_reward,
 }
 
 

@@ -31,6 +31,9 @@ from v2gctl.hubs import DEFAULT_P_MAX_KW, DEFAULT_Q_MAX_KVAR
 from v2gctl.outputs import atomic_write_bytes, atomic_write_text, write_json
 from v2gctl.rl.env import PAPER_EPISODE_LENGTH, PAPER_LOAD_RANGE
 
+#: Episode kinds of :class:`TrainConfig` (``random``: the paper's; ``day``: fleet days).
+EPISODES = ("random", "day")
+
 
 @dataclass(frozen=True)
 class TrainConfig:
@@ -48,6 +51,10 @@ class TrainConfig:
     p_max_kw: float = DEFAULT_P_MAX_KW
     q_max_kvar: float = DEFAULT_Q_MAX_KVAR
     hub_vminpu: float = 0.9
+    #: ``random``: the paper's env (a new λ every step); ``day``: day episodes with the EV
+    #: fleet ``fleet`` in the loop (:mod:`v2gctl.rl.day_env`; λ range and episode length unused).
+    episode: str = "random"
+    fleet: str = "default"
     #: SAC (paper): actor and critics 2x256 ReLU, lr 3e-4, batch 256, gamma 0.99, buffer 1e6.
     learning_rate: float = 3e-4
     batch_size: int = 256
@@ -70,6 +77,7 @@ class TrainConfig:
             "buffer_size": (self.buffer_size >= 1, ">= 1"),
             "torch_threads": (1 <= self.torch_threads <= 64, "1 .. 64"),
             "checkpoint_every": (self.checkpoint_every >= 1, ">= 1"),
+            "episode": (self.episode in EPISODES, " or ".join(EPISODES)),
             "learning_rate": (0 < self.learning_rate < 1, "in (0, 1)"),
             "gamma": (0.0 <= self.gamma <= 1.0, "in [0, 1]"),
             "tau": (0.0 < self.tau <= 1.0, "in (0, 1]"),
@@ -96,6 +104,17 @@ class TrainConfig:
         return min(self.buffer_size, self.steps)
 
     def env_kwargs(self) -> dict[str, Any]:
+        if self.episode == "day":
+            return {
+                "feeder": self.feeder,
+                "hubs": self.hubs,
+                "reward": self.reward,
+                "observation": self.observation,
+                "p_max_kw": self.p_max_kw,
+                "q_max_kvar": self.q_max_kvar,
+                "hub_vminpu": self.hub_vminpu,
+                "fleet": self.fleet,
+            }
         return {
             "feeder": self.feeder,
             "hubs": self.hubs,
@@ -249,10 +268,13 @@ def _make_vec_env(config: TrainConfig, run: Path, append: bool) -> Any:
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
 
+    from v2gctl.rl.day_env import DayFleetEnv
     from v2gctl.rl.env import VoltageRegulationEnv
 
+    env_class = DayFleetEnv if config.episode == "day" else VoltageRegulationEnv
+
     def factory() -> Any:
-        env = VoltageRegulationEnv(**config.env_kwargs())
+        env = env_class(**config.env_kwargs())
         return Monitor(
             env, str(run), info_keywords=("violation_rate",), override_existing=not append
         )
@@ -344,8 +366,15 @@ def train(
         "node_names": list(probe.node_names),
         "action_layout": [f"{c}@{b}" for b in config.hubs for c in ("a_p", "a_q")],
         "reward": config.reward,
-        "load_multiplier_range": [config.lam_min, config.lam_max],
-        "episode_length": config.episode_length,
+        "episode": config.episode,
+        **(
+            {"fleet": config.fleet}
+            if config.episode == "day"
+            else {
+                "load_multiplier_range": [config.lam_min, config.lam_max],
+                "episode_length": config.episode_length,
+            }
+        ),
         "steps": int(model.num_timesteps),
         "seed": config.seed,
         "hyperparameters": hyperparameters(config),

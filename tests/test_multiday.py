@@ -14,7 +14,7 @@ from v2gctl.errors import ConfigError
 from v2gctl.fleet import FleetConfig, FleetSupply
 from v2gctl.fleet.battery import stored_kwh
 from v2gctl.hubs import Hub
-from v2gctl.multiday import MAX_DAYS, days_frame
+from v2gctl.multiday import MAX_DAYS, day_row, days_frame
 from v2gctl.simulation import DaySimulator, Scenario
 
 
@@ -72,7 +72,7 @@ def test_overnight_charge_restores_the_morning_soc_with_exact_energy():
 def test_without_ev_constraints_every_day_is_the_same():
     sim = DaySimulator(Scenario(ev_constraints=False))
     days = sim.run_days(sim.make_controller("droop"), 3)
-    frame = days_frame(days)
+    frame = days_frame([day_row(d) for d in days])
     assert len(frame) == 3 and frame["day"].tolist() == [1, 2, 3]
     assert frame.drop(columns="day").nunique().max() == 1
 

@@ -19,15 +19,13 @@ if TYPE_CHECKING:
 MAX_DAYS = 3650
 
 
-def day_row(result: DayResult, day: int | None = None) -> dict[str, Any]:
+def day_row(result: DayResult) -> dict[str, Any]:
     """A day's row of :func:`days_frame`: its number, then every figure of its summary."""
-    return {"day": result.meta.get("day", day), **result.summary}
+    return {"day": result.meta["day"], **result.summary}
 
 
-def days_frame(results: Sequence[DayResult | dict[str, Any]]) -> pd.DataFrame:
-    """One row per day (results, or their :func:`day_row` rows)."""
+def days_frame(rows: Sequence[dict[str, Any]]) -> pd.DataFrame:
+    """The day-by-day table from :func:`day_row` rows (kept instead of whole days)."""
     import pandas as pd
 
-    return pd.DataFrame(
-        [r if isinstance(r, dict) else day_row(r, i + 1) for i, r in enumerate(results)]
-    )
+    return pd.DataFrame(list(rows))

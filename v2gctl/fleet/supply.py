@@ -83,7 +83,7 @@ class FleetSupply:
         self.soc_hi = self.soc.copy()
         self._soc_hi_bound = np.maximum(self.soc, self.cfg.soc_max)
         self._log: list[_Hour] = []
-        self._v2g_for = -1  # the log length _v2g_energy last summed
+        self._sums_for = -1  # the log length _hourly_energy last summed
         self._n_plugged = -1  # no mask yet (reset draws new ranks, then comes here)
         self._energy_for: tuple[np.ndarray, np.ndarray] | None = None
         self.start_hour(0, 0.0, 1.0)
@@ -240,7 +240,7 @@ class FleetSupply:
         soh = np.array([self._soh_morning] + [h.soh for h in log])
         plugged = np.array([h.plugged for h in log])
         n_plugged = np.array([h.plugged_in for h in log])
-        out, into = self._v2g_energy()
+        out, into, drive = self._hourly_energy()
         return {
             "rho": np.array([h.dispatch.rho for h in log]),
             "ev_plugged": n_plugged,
@@ -253,25 +253,24 @@ class FleetSupply:
             "p_battery_kw": np.array([h.p_hub for h in log]),
             "energy_out_kwh": out,
             "energy_in_kwh": into,
-            "driving_kwh": self._driving_energy(),
+            "driving_kwh": drive,
             "soh_loss": (soh[:-1] - soh[1:]).sum(axis=2) / n_ev,
             "fleet_mean_soh": soh[1:].sum(axis=2) / n_ev,
         }
 
-    def _v2g_energy(self) -> tuple[np.ndarray, np.ndarray]:
-        """(out of, into) the batteries through V2G per hour and hub, kWh."""
-        if self._v2g_for != len(self._log):  # the results and the summary both ask
-            zero = np.zeros(self.shape)
-            e = np.array([zero if h.e_v2g is None else h.e_v2g for h in self._log])
-            self._v2g = np.maximum(e, 0.0).sum(axis=2), np.maximum(-e, 0.0).sum(axis=2)
-            self._v2g_for = len(self._log)
-        return self._v2g
+    def _hourly_energy(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(V2G out of, V2G into the batteries, driving) per hour and hub, kWh.
 
-    def _driving_energy(self) -> np.ndarray:
-        """Energy the absent EVs used on the road per hour and hub, kWh."""
-        zero = np.zeros(self.shape)
-        e = np.array([zero if h.e_drive is None else h.e_drive for h in self._log])
-        return e.sum(axis=2)
+        The results and the summary both ask: summed once per committed day.
+        """
+        if self._sums_for != len(self._log):
+            zero = np.zeros((len(self._log), *self.shape))
+            v2g = _stacked([h.e_v2g for h in self._log], zero)
+            drive = _stacked([h.e_drive for h in self._log], zero)
+            sums = np.maximum(v2g, 0.0).sum(axis=2), np.maximum(-v2g, 0.0).sum(axis=2)
+            self._sums = (*sums, drive.sum(axis=2))
+            self._sums_for = len(self._log)
+        return self._sums
 
     def _driving_kwh(self, dt_h: float, k: np.ndarray, stored: np.ndarray) -> np.ndarray | None:
         """Energy each absent EV uses on the road this step (``None``: nobody drives)."""
@@ -282,8 +281,7 @@ class FleetSupply:
 
     def summary(self) -> dict[str, float]:
         """Day totals (battery side): V2G energy out and in, driving, SOC and SOH."""
-        out, into = self._v2g_energy() if self._log else (np.zeros(1), np.zeros(1))
-        drive = self._driving_energy() if self._log else np.zeros(1)
+        out, into, drive = self._hourly_energy()
         return {
             "energy_discharged_kwh": round(float(out.sum(axis=0).sum()), 6),
             "energy_charged_kwh": round(float(into.sum(axis=0).sum()), 6),
@@ -330,6 +328,11 @@ HOURLY_COLUMNS = (
     "soh_loss",
     "fleet_mean_soh",
 )
+
+
+def _stacked(hours: list[np.ndarray | None], zero: np.ndarray) -> np.ndarray:
+    """The hours' per-EV arrays stacked, ``None`` (nothing moved) as zeros."""
+    return np.array([zero[0] if x is None else x for x in hours]) if hours else zero
 
 
 def _masked_mean(x: np.ndarray, mask: np.ndarray, n: np.ndarray) -> np.ndarray:

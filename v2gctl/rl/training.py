@@ -104,27 +104,22 @@ class TrainConfig:
         return min(self.buffer_size, self.steps)
 
     def env_kwargs(self) -> dict[str, Any]:
-        if self.episode == "day":
-            return {
-                "feeder": self.feeder,
-                "hubs": self.hubs,
-                "reward": self.reward,
-                "observation": self.observation,
-                "p_max_kw": self.p_max_kw,
-                "q_max_kvar": self.q_max_kvar,
-                "hub_vminpu": self.hub_vminpu,
-                "fleet": self.fleet,
-            }
-        return {
+        """The environment's keyword arguments (those of its episode kind only)."""
+        common = {
             "feeder": self.feeder,
             "hubs": self.hubs,
-            "load_multiplier_range": (self.lam_min, self.lam_max),
-            "episode_length": self.episode_length,
             "reward": self.reward,
             "observation": self.observation,
             "p_max_kw": self.p_max_kw,
             "q_max_kvar": self.q_max_kvar,
             "hub_vminpu": self.hub_vminpu,
+        }
+        if self.episode == "day":
+            return {**common, "fleet": self.fleet}
+        return {
+            **common,
+            "load_multiplier_range": (self.lam_min, self.lam_max),
+            "episode_length": self.episode_length,
         }
 
     def as_dict(self) -> dict[str, Any]:

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from v2gctl.errors import ConfigError
+from v2gctl.errors import ConfigError, PluginError
 from v2gctl.hubs import PAPER_FIVE_HUBS as PAPER_FIVE
 from v2gctl.simulation import DaySimulator, Scenario
 
@@ -65,7 +65,7 @@ class BadShape(FullOutput):
 
 def test_bad_controller_output_is_a_clear_error():
     sim = DaySimulator(Scenario(ev_constraints=False))
-    with pytest.raises(ConfigError, match=r"shape \(7,\); expected \(1, 2\)"):
+    with pytest.raises(PluginError, match=r"shape \(7,\); expected a real array of shape \(1, 2\)"):
         sim.run(BadShape(sim.context()))
 
 

@@ -31,15 +31,28 @@ COLUMNS = ("hour", "load_multiplier", "participation", "v2g_active")
 HOURS = 24
 
 
+def read_only(values: object) -> np.ndarray:
+    """A read-only view of ``values``: arrays shared with controllers cannot be edited in place
+    (the owner keeps its own writable array)."""
+    view = np.asarray(values).view()
+    view.flags.writeable = False
+    return view
+
+
 @dataclass(frozen=True)
 class DayProfile:
-    """A validated 24-hour profile (arrays indexed by hour)."""
+    """A validated 24-hour profile (arrays indexed by hour, read-only: every controller of a
+    comparison or sweep reads the same profile)."""
 
     name: str
     load_multiplier: np.ndarray
     participation: np.ndarray
     v2g_active: np.ndarray
     source: str = ""
+
+    def __post_init__(self) -> None:
+        for name in ("load_multiplier", "participation", "v2g_active"):
+            object.__setattr__(self, name, read_only(getattr(self, name)))
 
     @property
     def hours(self) -> range:

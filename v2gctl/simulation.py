@@ -21,8 +21,9 @@ import numpy as np
 import pandas as pd
 
 from v2gctl.controllers.base import Controller, ControllerContext, Observation
+from v2gctl.controllers.registry import describe_controller
 from v2gctl.engine import FeederEngine, HubModel
-from v2gctl.errors import ConfigError, SolveError
+from v2gctl.errors import ConfigError, PluginError, SolveError, V2GError
 from v2gctl.hubs import DEFAULT_P_MAX_KW, DEFAULT_Q_MAX_KVAR, Hub, connect_hubs
 from v2gctl.metrics import day_summary, hourly_metrics
 from v2gctl.multiday import MAX_DAYS
@@ -120,6 +121,8 @@ class DaySimulator:
         self._pq_max = np.column_stack([self.p_max, self.q_max])
         fleet = scenario.fleet if scenario.ev_constraints else None
         self.supply: HubSupply = make_supply(self.hubs, fleet, seed=scenario.seed)
+        #: The name the running controller was asked for (for error messages).
+        self._controller_name = ""
 
     def context(self, extras: Mapping[str, object] | None = None) -> ControllerContext:
         """The :class:`ControllerContext` for this scenario."""
@@ -160,6 +163,7 @@ class DaySimulator:
         fleet's wear, after its overnight charge; see :meth:`run_days`).
         """
         seed = self.scenario.seed
+        self._controller_name = name
         controller.reset(seed)
         engine, supply, profile, n_hubs = self.engine, self.supply, self.profile, len(self.hubs)
         if next_day:
@@ -282,7 +286,21 @@ class DaySimulator:
             fleet=self.supply.view(),
             iteration=iteration,
         )
-        return _checked_action(controller.act(obs), len(self.hubs))
+        try:
+            action = controller.act(obs)
+        except V2GError:
+            raise
+        except Exception as exc:  # a plugin's bug: one line naming it and the hour
+            hint = " (the arrays it is given are read-only: copy one to change it)"
+            raise PluginError(
+                f"{describe_controller(controller, self._controller_name)} failed in hour "
+                f"{hour}: {type(exc).__name__}: {exc}{hint if 'read-only' in str(exc) else ''}"
+            ) from None
+        try:
+            return _checked_action(action, len(self.hubs))
+        except PluginError as exc:
+            who = describe_controller(controller, self._controller_name)
+            raise PluginError(f"{who} broke its contract in hour {hour}: {exc}") from None
 
     def _dispatch(self, action: np.ndarray) -> tuple[Any, np.ndarray]:
         """Limit the request ``action`` by the supply, apply it and solve."""
@@ -361,18 +379,32 @@ def _per_row(values: np.ndarray, n_hubs: int) -> np.ndarray:
 
 
 def _checked_action(action: object, n_hubs: int) -> np.ndarray:
-    """The controller's output as a clipped (n_hubs, 2) array, or a clear error."""
+    """The controller's output as a clipped (n_hubs, 2) float array, or a PluginError.
+
+    Only the documented shapes are accepted: ``(n_hubs, 2)``, and ``(2,)`` for one hub. Any
+    other array with ``2 * n_hubs`` values (a ``(2, n_hubs)`` P-row/Q-row array) would be
+    rearranged into requests nobody asked for, so it is refused, as are non-real values.
+    """
     try:
-        a = np.asarray(action, dtype=float).reshape(n_hubs, 2)
-    except (TypeError, ValueError):
-        shape = getattr(np.asarray(action, dtype=object), "shape", "?")
-        raise ConfigError(
-            f"controller returned an action of shape {shape}; expected ({n_hubs}, 2)"
-        ) from None
+        a = np.asarray(action)
+    except Exception:  # ragged lists, objects whose __array__ raises
+        a = np.empty(0, dtype=object)
+    expected = f"expected a real array of shape ({n_hubs}, 2)" + (" or (2,)" if n_hubs == 1 else "")
+    if a.dtype.kind not in "iuf":
+        raise PluginError(f"it returned {_shown(action)} (dtype {a.dtype}); {expected}")
+    if a.shape != (n_hubs, 2) and not (n_hubs == 1 and a.shape == (2,)):
+        raise PluginError(f"it returned an action of shape {a.shape}; {expected}")
+    a = a.astype(float, copy=False).reshape(n_hubs, 2)
     # A finite a . a proves every entry finite; only huge finite values need the full check.
     if not (math.isfinite(np.vdot(a, a)) or np.isfinite(a).all()):
-        raise ConfigError(f"controller returned a non-finite action {a.tolist()}")
+        raise PluginError(f"it returned a non-finite action {a.tolist()}")
     return np.minimum(np.maximum(a, -1.0), 1.0)
+
+
+def _shown(value: object) -> str:
+    """A short ``repr`` for an error message."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def simulate(

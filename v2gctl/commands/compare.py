@@ -65,16 +65,21 @@ def compare(
     from v2gctl.comparison import save_comparison as save
     from v2gctl.errors import PluginError
     from v2gctl.fleet import load_fleet
-    from v2gctl.outputs import DEFAULT_ROOT, prepare_output_dir, slug
+    from v2gctl.outputs import default_folder, staged_output
 
     kw["ev_constraints"] = False
     scenario = build_scenario(kw)
     names = parse_controllers(controllers)
     load_fleet(scenario.fleet)  # a bad fleet file is a config error, not a failed row each
-    default = DEFAULT_ROOT / "compare" / slug(scenario.profile.split("/")[-1], *scenario.hubs)
-    folder = prepare_output_dir(output, default, force=force)
-    comparison = run_comparison(scenario, names, progress=_progress)
-    save(comparison, folder)
+    default = default_folder(
+        "compare",
+        (scenario.profile.split("/")[-1], *scenario.hubs),
+        {"scenario": scenario.as_dict(), "controllers": names},
+    )
+    with staged_output(output, default, force=force) as out:
+        comparison = run_comparison(scenario, names, progress=_progress)
+        save(comparison, out.staging)
+    folder = out.path
     warn_if_collapsed(
         *((r.label, collapse_message(r.result)) for r in comparison.rows if r.result is not None)
     )

@@ -55,7 +55,7 @@ def simulate(
 ) -> None:
     """Simulate one 24-hour day (or --days N in a row) and write the hourly results."""
     from v2gctl import tables
-    from v2gctl.outputs import DEFAULT_ROOT, prepare_output_dir, slug
+    from v2gctl.outputs import default_folder, staged_output
     from v2gctl.run_files import write_day
     from v2gctl.simulation import DaySimulator
 
@@ -63,21 +63,23 @@ def simulate(
     options = parse_options(controller_options)
     sim = DaySimulator(scenario)
     ctrl = sim.make_controller(controller, options)
-    default = (
-        DEFAULT_ROOT
-        / "simulate"
-        / slug(
+    default = default_folder(
+        "simulate",
+        (
             controller,
             scenario.profile.split("/")[-1],
             "-".join(scenario.hubs),
             "ev" if scenario.ev_constraints else "noev",
             *([f"{days}d"] if days > 1 else []),
-        )
+        ),
+        {"scenario": scenario.as_dict(), "controller": controller, "options": options}
+        | {"days": days},
     )
-    folder = prepare_output_dir(output, default, force=force)
     if days == 1:
-        result = sim.run(ctrl, name=controller)
-        write_day(result, folder)
+        with staged_output(output, default, force=force) as out:
+            result = sim.run(ctrl, name=controller)
+            write_day(result, out.staging)
+        folder = out.path
         warn_if_collapsed(("", collapse_message(result)))
         if fmt == "json":
             click.echo(json.dumps(tables.day_json(result, folder), sort_keys=True))
@@ -90,12 +92,14 @@ def simulate(
     from v2gctl.outputs import write_csv
 
     rows, collapsed = [], []
-    for result in sim.iter_days(ctrl, days, name=controller):  # keeps only the last day
-        rows.append(day_row(result))
-        collapsed.append((f"day {result.meta['day']}", collapse_message(result)))
-    frame = days_frame(rows)
-    write_csv(folder / "days.csv", frame)
-    write_day(result, folder)
+    with staged_output(output, default, force=force) as out:
+        for result in sim.iter_days(ctrl, days, name=controller):  # keeps only the last day
+            rows.append(day_row(result))
+            collapsed.append((f"day {result.meta['day']}", collapse_message(result)))
+        frame = days_frame(rows)
+        write_csv(out.staging / "days.csv", frame)
+        write_day(result, out.staging)
+    folder = out.path
     warn_if_collapsed(*collapsed, noun="days")
     if fmt == "json":
         record = {**tables.day_json(result, folder), "days": frame.to_dict(orient="records")}

@@ -13,10 +13,18 @@ Life cycle, for every simulated day:
    ``options`` are the ``--option KEY=VALUE`` strings from the command line.
 2. ``reset(seed)`` - before each day (or episode), with the scenario's seed.
 3. ``act(observation)`` - once per control step (an hour) inside the V2G window, with an
-   :class:`Observation`. It returns an array of shape ``(n_hubs, 2)``: per hub the normalised
-   requests ``a_P, a_Q`` in [-1, 1] (the paper's action space). The hub requests
+   :class:`Observation`. It returns a real-valued array of shape exactly ``(n_hubs, 2)``:
+   row ``h`` is hub ``h``'s normalised requests ``a_P, a_Q`` in [-1, 1] (the paper's action
+   space); with one hub a flat ``(2,)`` array ``[a_P, a_Q]`` is accepted too. The hub requests
    ``P_req = a_P * p_max_kw`` and ``Q_req = a_Q * q_max_kvar``; positive means into the grid
-   (discharging EVs, injecting vars). Values outside [-1, 1] are clipped.
+   (discharging EVs, injecting vars). Finite values outside [-1, 1] are clipped. Any other
+   shape (a ``(2, n_hubs)`` P-row/Q-row array included), NaN or inf, a non-numeric value or an
+   exception stops the run: exit 4, naming the controller and the hour.
+
+The arrays a controller is given (the context's profile and node indices, the observation's
+voltages and fleet) are read-only: they are shared with the simulator and with every other
+controller of a comparison, so an in-place edit (``shape /= shape.max()``) raises instead of
+changing the day. Copy an array (``np.array(x)``) to work on it.
 
 A controller with ``closed_loop = True`` (a local droop, say) is called again within the hour
 on the voltages that its last request produced, until its requests settle: the simulator
@@ -33,7 +41,15 @@ from typing import ClassVar
 import numpy as np
 
 from v2gctl.hubs import Hub
-from v2gctl.profiles import DayProfile
+from v2gctl.profiles import DayProfile, read_only
+
+
+def _freeze(obj: object, *names: str) -> None:
+    """Replace the named array fields of a frozen dataclass by read-only views."""
+    for name in names:
+        value = getattr(obj, name)
+        if value is not None:
+            object.__setattr__(obj, name, read_only(value))
 
 
 @dataclass(frozen=True)
@@ -61,6 +77,10 @@ class ControllerContext:
     #: Anything else a built-in needs (e.g. a factory for a private feeder engine).
     extras: Mapping[str, object] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        indices = tuple(read_only(np.asarray(i)) for i in self.hub_node_indices)
+        object.__setattr__(self, "hub_node_indices", indices)
+
     @property
     def n_hubs(self) -> int:
         return len(self.hubs)
@@ -72,14 +92,20 @@ class ControllerContext:
 
 @dataclass(frozen=True)
 class FleetView:
-    """The fleet as a controller may see it, one entry per hub (EV constraints on)."""
+    """The fleet as a controller may see it (EV constraints on): one view holding per-hub
+    arrays, each of shape ``(n_hubs,)`` and indexed like ``context.hubs``."""
 
+    #: EVs plugged in at each hub now.
     plugged_in: np.ndarray
+    #: Mean state of charge (0-1) of each hub's EVs.
     mean_soc: np.ndarray
     #: Battery power the plugged-in EVs can discharge now, kW (battery side).
     p_discharge_avail_kw: np.ndarray
     #: Battery power the plugged-in EVs can absorb now, kW (battery side).
     p_charge_avail_kw: np.ndarray
+
+    def __post_init__(self) -> None:
+        _freeze(self, "plugged_in", "mean_soc", "p_discharge_avail_kw", "p_charge_avail_kw")
 
 
 @dataclass(frozen=True)
@@ -95,6 +121,9 @@ class Observation:
     fleet: FleetView | None = None
     #: 0 for the first call in an hour, then 1, 2, ... for closed-loop re-evaluations.
     iteration: int = 0
+
+    def __post_init__(self) -> None:
+        _freeze(self, "node_voltages_pu", "hub_voltages_pu")
 
 
 class Controller(abc.ABC):
@@ -119,7 +148,8 @@ class Controller(abc.ABC):
 
     @abc.abstractmethod
     def act(self, observation: Observation) -> np.ndarray:
-        """Normalised requests, shape ``(n_hubs, 2)``: columns a_P and a_Q in [-1, 1]."""
+        """Normalised requests, shape ``(n_hubs, 2)`` (``(2,)`` for one hub): columns a_P and
+        a_Q in [-1, 1]."""
 
 
 def raise_unknown_options(owner: str, options: Mapping[str, str], valid: tuple[str, ...]) -> None:

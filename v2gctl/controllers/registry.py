@@ -144,6 +144,26 @@ def build(name: str, context: ControllerContext, options: Mapping[str, str]) -> 
         ) from None
 
 
+def describe_controller(controller: object, name: str = "") -> str:
+    """``controller 'mine' (my_pkg.mod:Mine from my-dist 1.0)``: whom a failure is about."""
+    cls = type(controller)
+    target = f"{cls.__module__}:{cls.__qualname__}"
+    origin = next(
+        ("{} {}".format(*_origin(ep)) for ep in entry_points(group=GROUP) if ep.value == target),
+        _distribution_of(cls.__module__),
+    )
+    source = f"{target} from {origin}" if origin else target
+    return f"controller {name or cls.__name__!r} ({source})"
+
+
+def _distribution_of(module: str) -> str:
+    """``dist version`` of the installed distribution holding ``module`` ("" if none)."""
+    from importlib.metadata import packages_distributions, version
+
+    dists = packages_distributions().get(module.partition(".")[0], [])
+    return f"{dists[0]} {version(dists[0])}" if dists else ""
+
+
 def describe_all() -> list[ControllerInfo]:
     """Every registered controller with its source and whether it loads."""
     infos = []

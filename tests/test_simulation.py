@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from v2gctl.errors import ConfigError, PluginError
+from v2gctl.errors import PluginError
 from v2gctl.hubs import PAPER_FIVE_HUBS as PAPER_FIVE
 from v2gctl.simulation import DaySimulator, Scenario
 

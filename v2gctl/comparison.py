@@ -266,9 +266,8 @@ class SavedRun:
 
 
 def read_comparison(folder: Path) -> tuple[dict[str, Any], list[SavedRun]]:
-    """``compare.json`` and the runs that have files, in the order of the comparison."""
-    import pandas as pd
-
+    """``compare.json`` and the runs that succeeded, in the order of the comparison (a
+    succeeded run's missing or damaged file is a ConfigError naming it)."""
     path = Path(folder) / COMPARE_FILE
     if not path.is_file():
         raise ConfigError(f"{folder} holds no {COMPARE_FILE}: run `v2gctl compare --output DIR`")
@@ -276,13 +275,17 @@ def read_comparison(folder: Path) -> tuple[dict[str, Any], list[SavedRun]]:
         data = json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
         raise ConfigError(f"{path} is not valid JSON ({exc})") from None
+    from v2gctl.run_files import read_day_tables
+
+    if not isinstance(data, dict) or not isinstance(data.get("rows", []), list):
+        raise ConfigError(f"{path} is not a comparison (no list of rows)")
+    n_hubs = len(data.get("scenario", {}).get("hubs", [])) or None
     runs = []
     for row in data.get("rows", []):
-        hourly = Path(folder) / f"{row['prefix']}hourly.csv"
-        if row.get("summary") is None or not hourly.is_file():
-            continue
-        voltages = pd.read_csv(Path(folder) / f"{row['prefix']}voltages.csv", index_col=0)
-        runs.append(SavedRun(row, pd.read_csv(hourly), voltages))
+        if row.get("summary") is None:
+            continue  # a failed run has no files
+        hourly, voltages = read_day_tables(Path(folder), row["prefix"], n_hubs)
+        runs.append(SavedRun(row, hourly, voltages))
     return data, runs
 
 

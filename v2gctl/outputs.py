@@ -96,7 +96,7 @@ def _make_folders(path: Path) -> list[Path]:
     """Create ``path`` and its missing parents (umask modes); the folders created, outermost
     first. A path under a file or in a read-only place is a one-line ConfigError."""
     missing = [p for p in (path, *path.parents) if not p.exists()][::-1]
-    blocker = next((p for p in path.parents if p.exists() and not p.is_dir()), None)
+    blocker = next((p for p in (path, *path.parents) if p.exists() and not p.is_dir()), None)
     if blocker is not None:
         raise ConfigError(f"output {path}: {blocker} is a file, not a folder")
     try:

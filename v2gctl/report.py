@@ -22,7 +22,7 @@ import numpy as np
 from v2gctl.comparison import BATTERY_KEYS, SavedRun, read_comparison
 from v2gctl.errors import ConfigError
 from v2gctl.paper import FIGURES
-from v2gctl.run_files import read_summary
+from v2gctl.run_files import read_day_tables, read_summary
 
 REPORT_FILE = "report.html"
 METRICS_FILE = "metrics.json"
@@ -41,14 +41,12 @@ class Report:
 
 def load_runs(run_dir: Path) -> tuple[dict[str, Any], list[SavedRun]]:
     """A comparison folder, or a ``simulate`` folder read as a one-row comparison."""
-    import pandas as pd
-
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise ConfigError(f"run folder {run_dir} does not exist")
     if (run_dir / "compare.json").is_file():
         data, runs = read_comparison(run_dir)
-    elif (run_dir / "summary.json").is_file() and (run_dir / "hourly.csv").is_file():
+    elif (run_dir / "summary.json").is_file():
         record = read_summary(run_dir)
         ev = bool(record.get("ev_constraints"))
         row = {
@@ -62,8 +60,8 @@ def load_runs(run_dir: Path) -> tuple[dict[str, Any], list[SavedRun]]:
             "prefix": "",
         }
         data = {"scenario": record.get("scenario", {}), "rows": [row], "notes": []}
-        voltages = pd.read_csv(run_dir / "voltages.csv", index_col=0)
-        runs = [SavedRun(row, pd.read_csv(run_dir / "hourly.csv"), voltages)]
+        n_hubs = len(record.get("scenario", {}).get("hubs", [])) or None
+        runs = [SavedRun(row, *read_day_tables(run_dir, "", n_hubs))]
     else:
         raise ConfigError(
             f"{run_dir} holds neither compare.json (v2gctl compare --output) nor "
@@ -129,8 +127,9 @@ def read_monitor(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return frame["l"].cumsum().to_numpy(float), frame["r"].to_numpy(float)
 
 
-def _read_days(path: Path) -> Any:
-    """``days.csv`` of a multi-day simulate folder; a damaged one is a ConfigError."""
+def _read_days(path: Path, last_day: int | None) -> Any:
+    """``days.csv`` of a multi-day simulate folder whose ``summary.json`` is day ``last_day``;
+    a damaged one, or one that an earlier run left, is a ConfigError."""
     import pandas as pd
 
     try:
@@ -139,6 +138,11 @@ def _read_days(path: Path) -> Any:
         raise ConfigError(f"{path} is not a days table ({exc})") from None
     if not {"day", "violation_hours"} <= set(frame.columns) or frame.empty:
         raise ConfigError(f"{path} is not a days table (columns day, violation_hours expected)")
+    if last_day is None or frame["day"].iloc[-1] != last_day:
+        raise ConfigError(
+            f"{path} does not belong to this run: it ends at day {frame['day'].iloc[-1]}, "
+            f"summary.json is {'a one-day run' if last_day is None else f'day {last_day}'}"
+        )
     return frame
 
 
@@ -223,7 +227,8 @@ def build_report(
             "Voltage of every node by hour; 0.95 and 1.05 pu marked on the bar.")  # fmt: skip
     days_info = None
     if (Path(run_dir) / "days.csv").is_file():  # simulate --days N
-        days = _read_days(Path(run_dir) / "days.csv")
+        last_day = read_summary(Path(run_dir)).get("meta", {}).get("day")
+        days = _read_days(Path(run_dir) / "days.csv", last_day)
         soh = days.get("end_mean_soh")
         add("days", f"{len(days)} days on one fleet",
             fg.days_figure(days["day"], days["violation_hours"], soh),

@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
 from typing import Any
@@ -48,6 +49,68 @@ def write_day(result: DayResult, folder: Path, prefix: str = "") -> None:
     write_csv(folder / f"{prefix}hourly.csv", result.hourly)
     write_csv(folder / f"{prefix}voltages.csv", result.voltages, index=True)
     write_json(folder / f"{prefix}summary.json", {**day_record(result), "versions": versions()})
+
+
+#: Columns of ``hourly.csv`` that the report reads (numbers in every row).
+HOURLY_COLUMNS = ("hour", "load_multiplier", "participation", "v2g_active", "feeder_mean_pu")
+
+
+def read_day_tables(folder: Path, prefix: str = "", n_hubs: int | None = None) -> tuple[Any, Any]:
+    """``hourly.csv`` and ``voltages.csv`` of a saved day, checked against each other.
+
+    A missing, truncated or damaged file is a ConfigError naming it: every complete file ends
+    with a newline, each hour has one row per hub (``n_hubs`` where known) and the voltage
+    table one row per hour.
+    """
+    hourly_path = folder / f"{prefix}hourly.csv"
+    volts_path = folder / f"{prefix}voltages.csv"
+    hourly = _read_table(hourly_path)
+    voltages = _read_table(volts_path, index_col=0)
+    if not set(HOURLY_COLUMNS) <= set(hourly.columns):
+        missing = sorted(set(HOURLY_COLUMNS) - set(hourly.columns))
+        raise ConfigError(f"{hourly_path} is not an hourly table (no column {missing[0]})")
+    numbers = hourly[list(HOURLY_COLUMNS)].apply(_numeric)
+    if numbers.isna().to_numpy().any() or hourly.empty:
+        raise ConfigError(f"{hourly_path} is damaged (empty or non-numeric values)")
+    counts = numbers["hour"].value_counts().sort_index()
+    n_hours = len(voltages)
+    per_hour = {int(n_hubs)} if n_hubs else {int(counts.iloc[0])}
+    if list(counts.index) != list(range(len(counts))) or set(counts) != per_hour:
+        raise ConfigError(f"{hourly_path} is truncated or damaged (hours or hubs missing)")
+    if n_hours != len(counts) or voltages.apply(_numeric).isna().to_numpy().any():
+        raise ConfigError(
+            f"{volts_path} is truncated or damaged ({n_hours} complete hours; "
+            f"{hourly_path.name} has {len(counts)})"
+        )
+    return hourly, voltages
+
+
+def _numeric(column: Any) -> Any:
+    import pandas as pd
+
+    return pd.to_numeric(column, errors="coerce")
+
+
+def _read_table(path: Path, **kw: Any) -> Any:
+    """A CSV that v2gctl wrote, read whole; missing, cut off or unreadable: a ConfigError."""
+    import pandas as pd
+
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise ConfigError(f"{path} is missing: the run folder is incomplete") from None
+    except OSError as exc:
+        raise ConfigError(f"{path} cannot be read ({exc.strerror or exc})") from None
+    if not data.endswith(b"\n"):
+        raise ConfigError(f"{path} is truncated (its last line is cut off)")
+    try:
+        return pd.read_csv(io.BytesIO(data), **kw)
+    except (ValueError, UnicodeDecodeError) as exc:  # pandas' parser errors are ValueErrors
+        raise ConfigError(f"{path} cannot be read as a table ({one_line(exc)})") from None
+
+
+def one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
 
 
 def read_summary(folder: Path, prefix: str = "") -> dict[str, Any]:

@@ -139,7 +139,9 @@ def sweep(
     tasks = the_grid.tasks()
     grid_id = hashlib.sha256(" ".join(sorted(t.task_id for t in tasks)).encode()).hexdigest()
     default = DEFAULT_ROOT / "sweep" / grid_id[:12]
-    folder = results.open_sweep_folder(output, default, force=force)
+    folder = results.open_sweep_folder(
+        output, default, force=force, task_ids=[t.task_id for t in tasks]
+    )
     runner = make_executor(executor, workers, address)
     with display.progress_bar() as (on_start, on_record):
         outcome = run_sweep(

@@ -65,14 +65,39 @@ METRICS = (
 CONFIDENCE = 0.95
 
 
-def open_sweep_folder(requested: str | Path | None, default: Path, *, force: bool) -> Path:
-    """The folder to run in: a sweep folder is resumed; any other must be new or empty."""
+def open_sweep_folder(
+    requested: str | Path | None,
+    default: Path,
+    *,
+    force: bool,
+    task_ids: Sequence[str] | None = None,
+) -> Path:
+    """The folder to run in: a sweep of the same grid (``task_ids``) is resumed; a sweep of
+    another grid needs ``force`` (then the tasks both grids share are reused, and the tables
+    hold this grid's tasks only); any other folder must be new or empty."""
     from v2gctl.outputs import prepare_output_dir
 
     path = default if requested is None else Path(requested).expanduser()
     if (path / TASKS_FILE).is_file() or (path / SWEEP_FILE).is_file():
+        if task_ids is not None and not force:
+            _check_same_grid(path, set(task_ids))
         return path
     return prepare_output_dir(requested, default, force=force)
+
+
+def _check_same_grid(path: Path, task_ids: set[str]) -> None:
+    """Refuse to mix this grid into a folder that holds another grid's sweep."""
+    try:
+        earlier = set(json.loads((path / SWEEP_FILE).read_text(encoding="utf-8"))["task_ids"])
+    except (OSError, ValueError, KeyError, TypeError):
+        earlier = {r["task_id"] for r in read_records(path)}
+    if earlier != task_ids:
+        shared = len(earlier & task_ids)
+        raise ConfigError(
+            f"sweep folder {path} holds another grid ({len(earlier)} tasks, {shared} of them in "
+            f"this grid of {len(task_ids)}); pass --force to run this grid there (the shared "
+            "tasks are reused) or give another --output"
+        )
 
 
 # -- the task log -------------------------------------------------------------------------------

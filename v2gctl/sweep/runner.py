@@ -76,14 +76,14 @@ def run_sweep(
         if on_record:
             on_record(rec)
         if time.monotonic() - last_write > TABLE_INTERVAL_S:
-            _write_table(folder)
+            _write_table(folder, ids)
             last_write = time.monotonic()
 
+    ids = {t.task_id for t in tasks}
     try:
         executor.run(todo, record)
     finally:
-        outcome.table = _write_table(folder)
-    ids = {t.task_id for t in tasks}
+        outcome.table = _write_table(folder, ids)
     records = [r for r in results.read_records(folder) if r["task_id"] in ids]
     outcome.frame = results.records_frame(records)
     outcome.summary = results.summarize(outcome.frame)
@@ -91,8 +91,9 @@ def run_sweep(
     return outcome
 
 
-def _write_table(folder: Path) -> Path | None:
-    records = results.read_records(folder)
+def _write_table(folder: Path, ids: set[str]) -> Path | None:
+    """The tidy table of this grid's tasks (a folder's log may hold other grids' too)."""
+    records = [r for r in results.read_records(folder) if r["task_id"] in ids]
     if not records:
         return None
     return results.write_table(folder, results.records_frame(records))

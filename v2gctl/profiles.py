@@ -11,7 +11,9 @@ A profile is a CSV file with one row per hour and these columns:
 ``v2g_active``
     1 where the hubs may act (the paper's window 06:00-23:00), 0 where they stay idle.
 
-Lines starting with ``#`` are comments.
+Lines starting with ``#`` are comments. A UTF-8 byte-order mark (as spreadsheet programs
+write) is ignored; a column named twice is refused, and numbers are plain decimals (``1_0``,
+which Python's ``float`` reads as 10, is not a number here).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,6 +32,10 @@ from v2gctl.resources import resolve_data_file
 
 COLUMNS = ("hour", "load_multiplier", "participation", "v2g_active")
 HOURS = 24
+#: A plain decimal number (ASCII digits, no ``_``); inf and nan are read to be refused as such.
+_NUMBER = re.compile(
+    r"[+-]?(?:\d+\.?\d*|\.\d+)(?:e[+-]?\d+)?|[+-]?(?:inf|infinity|nan)", re.I | re.A
+)
 
 
 def read_only(values: object) -> np.ndarray:
@@ -73,7 +80,7 @@ def load_profile(name_or_path: str | Path) -> DayProfile:
     """Read and validate a profile: a shipped name (``mild``, ``aggressive``) or a CSV path."""
     path = resolve_data_file("profiles", name_or_path, ".csv")
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"profile {path}: cannot be read ({exc})") from None
     name = path.stem if path.parent.name == "profiles" else str(name_or_path)
@@ -82,12 +89,16 @@ def load_profile(name_or_path: str | Path) -> DayProfile:
 
 def parse_profile(text: str, *, source: str = "<profile>", name: str = "custom") -> DayProfile:
     """Validate profile CSV text; every error names the file, the row and the column."""
+    text = text.removeprefix("\ufeff")
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     reader = csv.reader(io.StringIO("\n".join(lines)))
     rows = list(reader)
     if not rows:
         raise ConfigError(f"profile {source}: empty; expected a header {','.join(COLUMNS)}")
     header = [h.strip().lower() for h in rows[0]]
+    twice = sorted({h for h in header if header.count(h) > 1})
+    if twice:
+        raise ConfigError(f"profile {source}: column {twice[0]!r} appears more than once")
     missing = [c for c in COLUMNS if c not in header]
     if missing:
         raise ConfigError(
@@ -108,10 +119,9 @@ def parse_profile(text: str, *, source: str = "<profile>", name: str = "custom")
             where = f"profile {source}, row {r}, column {col}"
             if raw == "":
                 raise ConfigError(f"{where}: missing value")
-            try:
-                value = float(raw)
-            except ValueError:
-                raise ConfigError(f"{where}: {raw!r} is not a number") from None
+            if not _NUMBER.fullmatch(raw):
+                raise ConfigError(f"{where}: {raw!r} is not a number")
+            value = float(raw)
             if not math.isfinite(value):
                 raise ConfigError(f"{where}: {raw!r} is not a finite number")
             _check_range(col, value, where, r - 2)

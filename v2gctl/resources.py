@@ -14,6 +14,8 @@ from v2gctl.errors import ConfigError
 
 DEFAULT_FEEDER = "ieee34"
 _FEEDER_MASTERS = {"ieee34": "ieee34/ieee34Mod1.dss", "ieee34mod2": "ieee34/ieee34Mod2.dss"}
+#: Names ``--feeder`` takes for the shipped feeders.
+SHIPPED_FEEDERS = tuple(_FEEDER_MASTERS)
 
 
 def shipped_dir(kind: str) -> Path:

@@ -17,6 +17,7 @@ from typing import Any
 
 from v2gctl.errors import ConfigError
 from v2gctl.outputs import write_csv, write_json
+from v2gctl.profiles import HOURS
 from v2gctl.simulation import DayResult
 
 
@@ -60,7 +61,7 @@ def read_day_tables(folder: Path, prefix: str = "", n_hubs: int | None = None) -
 
     A missing, truncated or damaged file is a ConfigError naming it: every complete file ends
     with a newline, each hour has one row per hub (``n_hubs`` where known) and the voltage
-    table one row per hour.
+    table one row per hour of the day.
     """
     hourly_path = folder / f"{prefix}hourly.csv"
     volts_path = folder / f"{prefix}voltages.csv"
@@ -73,14 +74,12 @@ def read_day_tables(folder: Path, prefix: str = "", n_hubs: int | None = None) -
     if numbers.isna().to_numpy().any() or hourly.empty:
         raise ConfigError(f"{hourly_path} is damaged (empty or non-numeric values)")
     counts = numbers["hour"].value_counts().sort_index()
-    n_hours = len(voltages)
     per_hour = {int(n_hubs)} if n_hubs else {int(counts.iloc[0])}
-    if list(counts.index) != list(range(len(counts))) or set(counts) != per_hour:
+    if list(counts.index) != list(range(HOURS)) or set(counts) != per_hour:
         raise ConfigError(f"{hourly_path} is truncated or damaged (hours or hubs missing)")
-    if n_hours != len(counts) or voltages.apply(_numeric).isna().to_numpy().any():
+    if len(voltages) != HOURS or voltages.apply(_numeric).isna().to_numpy().any():
         raise ConfigError(
-            f"{volts_path} is truncated or damaged ({n_hours} complete hours; "
-            f"{hourly_path.name} has {len(counts)})"
+            f"{volts_path} is truncated or damaged ({len(voltages)} hours, expected {HOURS})"
         )
     return hourly, voltages
 

@@ -39,8 +39,19 @@ def find_shipped_policy(feeder: str, hubs: tuple[str, ...], episode: str = "rand
     raise ConfigError(
         f"no shipped {kind}SAC policy for feeder {Path(feeder).name} with hubs "
         f"{','.join(hubs)}; shipped: {'; '.join(offered) or 'none'} (train one: v2gctl train "
-        f"--phase1 --hubs {','.join(hubs)}{how}, then --option policy=RUN/policy.json)"
+        f"--phase1 --feeder {_feeder_argument(feeder)} --hubs {','.join(hubs)}{how} --output RUN,"
+        " then --option policy=RUN/policy.json)"
     )
+
+
+def _feeder_argument(feeder: str) -> str:
+    """``--feeder``'s value for the suggested command: the shipped name, else the path."""
+    import shlex
+
+    from v2gctl.resources import SHIPPED_FEEDERS, resolve_feeder
+
+    same = [n for n in SHIPPED_FEEDERS if resolve_feeder(n) == Path(feeder)]
+    return same[0] if same else shlex.quote(str(feeder))
 
 
 #: ``--option policy=`` names of the shipped policies, by the episodes they were trained on.

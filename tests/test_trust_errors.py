@@ -225,8 +225,9 @@ def test_the_readme_exit_code_table_matches_the_error_classes():
     codes = {cls.exit_code for cls in (V2GError, ConfigError, PluginError)}
     assert codes <= {int(c) for c in table}
     assert "broke its contract" in table[str(PluginError.exit_code)]
-    assert "act" in table[str(PluginError.exit_code)]
-    assert "output" in table[str(ConfigError.exit_code)]
+    assert "`act` raised, or returned a wrong shape, NaN/inf" in table[str(PluginError.exit_code)]
+    assert "disk full" in table[str(ConfigError.exit_code)]
+    assert "truncated" in table[str(ConfigError.exit_code)]
 
 
 # -- random controller outputs ----------------------------------------------------------------

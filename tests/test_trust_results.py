@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from v2gctl import outputs
 from v2gctl.cli import main
 from v2gctl.comparison import run_comparison
 from v2gctl.controllers.base import FleetView, Observation
 from v2gctl.errors import ConfigError, PluginError
-from v2gctl.outputs import default_folder, staged_output, write_json
 from v2gctl.simulation import DaySimulator, Scenario
 
 NORMALISER = """
@@ -234,7 +234,7 @@ def test_default_folders_tell_every_scenario_apart(tmp_path, monkeypatch):
 def test_default_folder_hashes_the_whole_scenario_dict():
     base = Scenario().as_dict()
     names = {
-        default_folder("simulate", ("none",), {"scenario": {**base, key: value}})
+        outputs.default_folder("simulate", ("none",), {"scenario": {**base, key: value}})
         for key, value in [("seed", 0), ("seed", 1), ("p_max_kw", 400.0), ("new_field", 1)]
     }
     assert len(names) == 4
@@ -262,16 +262,16 @@ def test_leftovers_of_a_killed_run_are_cleared(tmp_path):
                           capture_output=True, text=True, check=True).stdout.strip()  # fmt: skip
     (tmp_path / f".run.partial-{dead}").mkdir()
     (tmp_path / f".run.partial-{dead}" / "hourly.csv").write_text("half")
-    with staged_output(tmp_path / "run", tmp_path / "unused", force=False) as out:
-        write_json(out.staging / "summary.json", {"controller": "x", "summary": {}})
+    with outputs.staged_output(tmp_path / "run", tmp_path / "unused", force=False) as out:
+        outputs.write_json(out.staging / "summary.json", {"controller": "x", "summary": {}})
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
 
 
 def test_result_files_and_folders_follow_the_umask(tmp_path):
     old = os.umask(0o027)
     try:
-        with staged_output(tmp_path / "run", tmp_path / "unused", force=False) as out:
-            write_json(out.staging / "summary.json", {"controller": "x", "summary": {}})
+        with outputs.staged_output(tmp_path / "run", tmp_path / "unused", force=False) as out:
+            outputs.write_json(out.staging / "summary.json", {"controller": "x", "summary": {}})
     finally:
         os.umask(old)
     assert (tmp_path / "run" / "summary.json").stat().st_mode & 0o777 == 0o640
@@ -290,7 +290,7 @@ def test_an_output_under_a_file_is_refused_before_simulating(tmp_path, monkeypat
     assert result.stderr.startswith("v2gctl: error: output ")
     assert "afile.txt is a file, not a folder" in result.stderr
     refused = pytest.raises(ConfigError, match="is a file, not a folder")
-    with refused, staged_output(None, tmp_path / "afile.txt" / "a" / "b", force=False):
+    with refused, outputs.staged_output(None, tmp_path / "afile.txt" / "a" / "b", force=False):
         pass
 
 

@@ -60,7 +60,10 @@ def test_sweep_from_a_grid_file_as_csv_and_table(tmp_path):
     # More load, lower voltage; droop lifts the day's mean over no control.
     assert by.loc[("none", 1.2), "mean"] < by.loc[("none", 1.0), "mean"]
     assert by.loc[("droop", 1.0), "mean"] > by.loc[("none", 1.0), "mean"]
-    table = run(["--grid", str(grid), "--seeds", "0", "--workers", "1", "--output", str(out)])
+    # A sub-grid is another grid: refused without --force, its tasks reused with it.
+    sub = ["--grid", str(grid), "--seeds", "0", "--workers", "1", "--output", str(out)]
+    assert run(sub).exit_code == 2
+    table = run([*sub, "--force"])
     assert table.exit_code == 0, table.output
     assert "mean±95 % CI over seeds" in table.stdout and "finished earlier" in table.stdout
 

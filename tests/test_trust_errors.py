@@ -279,6 +279,11 @@ def _valid(output) -> np.ndarray | None:
     return np.clip(a, -1, 1) if np.isfinite(a).all() else None
 
 
+def _same_request(requested: np.ndarray, wanted: np.ndarray) -> bool:
+    """Every active hour's recorded request is the wanted one (hourly.csv keeps 10 digits)."""
+    return np.allclose(requested, np.repeat(wanted, len(requested), 0), rtol=1e-9, atol=0)
+
+
 @pytest.fixture(scope="module")
 def fuzz_module(tmp_path_factory):
     root = tmp_path_factory.mktemp("fuzz")
@@ -313,7 +318,8 @@ def test_random_controller_outputs_through_simulate(fuzz_module, output):
 
         rows = pd.read_csv(out / "hourly.csv")
         active = rows[rows["v2g_active"].astype(bool)]
-        assert np.array_equal(active[["a_p", "a_q"]].to_numpy(), np.repeat(wanted, len(active), 0))
+        requested = active[["a_p", "a_q"]].to_numpy()
+        assert _same_request(requested, wanted)
 
 
 @settings(max_examples=8, deadline=None)
@@ -338,4 +344,4 @@ def test_random_controller_outputs_through_compare(fuzz_module, output):
             hourly = pd.read_csv(root / "cmp" / f"{row['prefix']}hourly.csv")
             active = hourly[hourly["v2g_active"].astype(bool)]
             requested = active[["a_p", "a_q"]].to_numpy()
-            assert np.array_equal(requested, np.repeat(wanted, len(active), 0))
+            assert _same_request(requested, wanted)

@@ -316,3 +316,25 @@ def test_a_sweep_into_a_folder_of_another_grid_needs_force(tmp_path):
     assert sorted(table["seed"]) == [0, 1]  # this grid's tasks only
     again = invoke([*args, "--seeds", "1", "--force"])
     assert sorted(pd.read_csv(out / "results.csv")["seed"]) == [1], again.output
+
+
+def test_a_folder_that_cannot_be_written_is_refused_before_simulating(tmp_path, monkeypatch):
+    """As in a read-only folder (which root, running the tests, could still write)."""
+    real = type(tmp_path).mkdir
+
+    def mkdir(self, *args, **kwargs):
+        if ".partial-" in self.name:
+            raise PermissionError(errno.EACCES, os.strerror(errno.EACCES))
+        return real(self, *args, **kwargs)
+
+    def never(*args, **kwargs):
+        raise AssertionError("simulated before checking the output folder")
+
+    monkeypatch.setattr(type(tmp_path), "mkdir", mkdir)
+    monkeypatch.setattr(DaySimulator, "iter_days", never)
+    result = invoke([*SIM, "--days", "365", "--output", tmp_path / "out" / "run"])
+    assert result.exit_code == 2, result.output
+    assert result.stderr.splitlines() == [
+        f"v2gctl: error: output {tmp_path / 'out' / 'run'} cannot be written: Permission denied"
+    ]
+    assert list(tmp_path.iterdir()) == []

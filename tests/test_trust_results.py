@@ -338,3 +338,24 @@ def test_a_folder_that_cannot_be_written_is_refused_before_simulating(tmp_path, 
         f"v2gctl: error: output {tmp_path / 'out' / 'run'} cannot be written: Permission denied"
     ]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_sweep_folder_another_live_sweep_writes_is_refused(tmp_path):
+    live = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (tmp_path / ".sweep.lock").write_text(f"{live.pid}\n")
+        args = [
+            "sweep",
+            "--workers",
+            "1",
+            "--ev-constraints",
+            "off",
+            "--output",
+            tmp_path / "sweep",
+        ]
+        result = invoke(args)
+        assert result.exit_code == 2, result.output
+        assert f"being written by another v2gctl run (pid {live.pid})" in result.stderr
+    finally:
+        live.kill()
+        live.wait()

@@ -136,7 +136,7 @@ def staged_output(
     _check_target(path, named=requested is not None, force=force)
     created = _make_folders(path.parent)
     try:
-        with _locked(path):
+        with output_lock(path):
             _clear_leftovers(path)
             staging = path.parent / f".{path.name}.partial-{os.getpid()}"
             try:
@@ -176,8 +176,9 @@ def _check_target(path: Path, *, named: bool, force: bool) -> None:
 
 
 @contextlib.contextmanager
-def _locked(path: Path) -> Iterator[None]:
-    """Hold ``.<name>.lock`` beside ``path`` (our pid in it) while a run writes the folder."""
+def output_lock(path: Path) -> Iterator[None]:
+    """Hold ``.<name>.lock`` beside ``path`` (our pid in it) while a run writes the folder; a
+    live other holder is a ConfigError, a dead one's lock is taken over."""
     lock = path.parent / f".{path.name}.lock"
     for _ in range(2):
         try:

@@ -112,7 +112,7 @@ def sweep(
     import hashlib
 
     from v2gctl.errors import PluginError
-    from v2gctl.outputs import DEFAULT_ROOT
+    from v2gctl.outputs import DEFAULT_ROOT, output_lock
     from v2gctl.sweep import display, grid, results
     from v2gctl.sweep.executors import make_executor
     from v2gctl.sweep.runner import run_sweep
@@ -143,7 +143,7 @@ def sweep(
         output, default, force=force, task_ids=[t.task_id for t in tasks]
     )
     runner = make_executor(executor, workers, address)
-    with display.progress_bar() as (on_start, on_record):
+    with output_lock(folder), display.progress_bar() as (on_start, on_record):
         outcome = run_sweep(
             tasks, folder, runner, grid=the_grid.as_dict(), on_start=on_start, on_record=on_record
         )

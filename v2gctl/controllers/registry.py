@@ -6,40 +6,26 @@ did-you-mean; and (as in flake8's plugin finder) a plugin that fails to import i
 its distribution and version without taking the other controllers down. Two distributions
 registering the same name do not shadow each other silently: the name is refused with both
 sources named (``v2gctl controllers`` lists both). A third-party module is first imported in a
-child process, so that one whose import crashes the interpreter (a segfault in an extension,
-``os._exit``) is reported as that plugin's failure instead of ending v2gctl; the built-ins are
-imported directly.
+child process (:mod:`v2gctl.controllers.trial_import`), so that one whose import crashes the
+interpreter is reported as that plugin's failure instead of ending v2gctl.
 """
 
 from __future__ import annotations
 
 import difflib
-import functools
 import importlib
-import os
-import signal
-import subprocess
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib.metadata import EntryPoint, entry_points
 from typing import TYPE_CHECKING
 
+from v2gctl.controllers.trial_import import crash_on_import
 from v2gctl.errors import ConfigError, PluginError, V2GError
 
 if TYPE_CHECKING:
     from v2gctl.controllers.base import Controller, ControllerContext
 
 GROUP = "v2gctl.controllers"
-#: Seconds a plugin's trial import in a child process may take.
-IMPORT_TIMEOUT_S = 120
-_SURVIVED = "v2gctl: trial import done"
-_TRIAL = (
-    "import importlib, sys\n"
-    "try:\n    importlib.import_module(sys.argv[1])\n"
-    "except BaseException:\n    pass\n"  # an exception is reported by the real import
-    f"print({_SURVIVED!r}, flush=True)\n"
-)
 
 
 @dataclass(frozen=True)
@@ -89,49 +75,11 @@ def _check(cls: object, where: str) -> type:
     return cls
 
 
-def _built_in(module: str) -> bool:
-    return module == "v2gctl" or module.startswith("v2gctl.")
-
-
-def _crash_on_import(module: str) -> str:
-    """Why importing third-party ``module`` would take the process down ("" if it would not)."""
-    if _built_in(module) or module in sys.modules:
-        return ""
-    return _trial_import(module, tuple(sys.path))
-
-
-@functools.cache
-def _trial_import(module: str, path: tuple[str, ...]) -> str:
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in path if p)}
-    try:
-        child = subprocess.run(
-            [sys.executable, "-c", _TRIAL, module],
-            capture_output=True,
-            text=True,
-            timeout=IMPORT_TIMEOUT_S,
-            env=env,
-            stdin=subprocess.DEVNULL,
-        )
-    except subprocess.TimeoutExpired:
-        return f"importing {module} did not finish in {IMPORT_TIMEOUT_S} s"
-    except OSError:
-        return ""  # no child process here: import it in-process as before
-    if _SURVIVED in child.stdout:
-        return ""
-    if child.returncode < 0:
-        try:
-            how = signal.Signals(-child.returncode).name
-        except ValueError:
-            how = f"signal {-child.returncode}"
-        return f"importing {module} crashed the Python process ({how})"
-    return f"importing {module} ended the Python process (exit status {child.returncode})"
-
-
 def _load_dotted(name: str) -> type:
     module_name, _, attr = name.partition(":")
     if not module_name or not attr:
         raise ConfigError(f"controller {name!r} is not package.module:Class")
-    crash = _crash_on_import(module_name)
+    crash = crash_on_import(module_name)
     if crash:
         raise PluginError(f"controller {name!r}: {crash}")
     try:
@@ -152,7 +100,7 @@ def _load_dotted(name: str) -> type:
 
 
 def _load_entry_point(name: str, ep: EntryPoint) -> type:
-    crash = _crash_on_import(ep.module)
+    crash = crash_on_import(ep.module)
     if crash:
         raise PluginError(
             "controller {!r} from {} {} failed to load: ".format(name, *_origin(ep)) + crash

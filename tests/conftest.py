@@ -42,3 +42,20 @@ def plugin_dist(tmp_path, monkeypatch):
         return root
 
     return make
+
+
+@pytest.fixture(scope="session")
+def aggressive_five_hub_compare(tmp_path_factory):
+    """``compare --profile aggressive --hubs 890,844,832,830,860`` with every built-in
+    controller, saved to a folder: ``(comparison, folder)``. The baseline collapses (a node
+    below 0.5 pu), so it also exercises the collapse warning. ~13 s, shared by the figure and
+    report tests."""
+    from v2gctl.comparison import run_comparison, save_comparison
+    from v2gctl.hubs import PAPER_FIVE_HUBS
+    from v2gctl.simulation import Scenario
+
+    folder = tmp_path_factory.mktemp("aggressive-five")
+    scenario = Scenario(profile="aggressive", hubs=PAPER_FIVE_HUBS)
+    comparison = run_comparison(scenario, ["none", "sac", "droop", "droop-coord", "oracle"])
+    save_comparison(comparison, folder)
+    return comparison, folder

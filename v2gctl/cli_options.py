@@ -137,20 +137,9 @@ def collapse_message(result: Any) -> str | None:
 
 
 def warn_if_collapsed(*labelled: tuple[str, str | None], noun: str = "runs") -> None:
-    """On stderr, each distinct :func:`collapse_message` once, naming the runs that share it.
+    """On stderr, each distinct :func:`collapse_message` once, naming the runs that share it
+    (:func:`v2gctl.metrics.collapse_notices`)."""
+    from v2gctl.metrics import collapse_notices
 
-    ``labelled`` holds ``(label, message)`` pairs (``None``: that run did not collapse); a
-    comparison or a multi-day run so warns once per distinct collapse, not once per run.
-    """
-    labels: dict[str, list[str]] = {}
-    for label, message in labelled:
-        if message is not None:
-            labels.setdefault(message, []).append(label)
-    for message, names in labels.items():
-        runs = [n for n in names if n]
-        shown = runs if len(runs) <= 6 else [*runs[:3], "…", *runs[-2:]]
-        if len(runs) > 1:
-            who = f"{len(runs)} {noun} ({', '.join(shown)}): "
-        else:
-            who = "".join(f"{n}: " for n in runs)
-        click.echo(f"v2gctl: warning: {who}{message}", err=True)
+    for notice in collapse_notices(labelled, noun):
+        click.echo(f"v2gctl: warning: {notice}", err=True)

@@ -75,3 +75,26 @@ def collapse_warning(
         f"hour {hour}): there OpenDSS models every load as a constant impedance, so treat "
         "these hours as a collapsed feeder, not an operating point"
     )
+
+
+def collapse_notices(labelled: Sequence[tuple[str, str | None]], noun: str = "runs") -> list[str]:
+    """Each distinct :func:`collapse_warning` once, prefixed by the runs that share it.
+
+    ``labelled`` holds ``(label, message)`` pairs (``None``: that run did not collapse); a
+    comparison or a multi-day run so warns once per distinct collapse, not once per run. The
+    CLI prints these lines and the report shows them, so both say the same.
+    """
+    labels: dict[str, list[str]] = {}
+    for label, message in labelled:
+        if message is not None:
+            labels.setdefault(message, []).append(label)
+    notices = []
+    for message, names in labels.items():
+        runs = [n for n in names if n]
+        shown = runs if len(runs) <= 6 else [*runs[:3], "…", *runs[-2:]]
+        if len(runs) > 1:
+            who = f"{len(runs)} {noun} ({', '.join(shown)}): "
+        else:
+            who = "".join(f"{n}: " for n in runs)
+        notices.append(f"{who}{message}")
+    return notices

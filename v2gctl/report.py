@@ -12,7 +12,9 @@ with a Stable-Baselines3 monitor CSV, the training curve. ``report.html`` embeds
 from __future__ import annotations
 
 import base64
+import contextlib
 import html
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -142,93 +144,100 @@ def _read_days(path: Path) -> Any:
     return frame
 
 
-def build_report(
-    run_dir: Path,
-    output: Path | None = None,
-    fig_format: str = "png",
-    training: Path | None = None,
-) -> Report:
-    """Write the figures, ``report.html`` and ``metrics.json`` for ``run_dir``."""
+@dataclass
+class _Figure:
+    """One figure of the report, built only when its turn comes (so progress can be shown)."""
+
+    name: str
+    title: str
+    build: Callable[[], Any]
+    caption: str
+
+
+def figure_plan(
+    data: dict[str, Any], runs: list[SavedRun], run_dir: Path, monitor: Path | None
+) -> tuple[list[_Figure], dict[str, Any] | None, dict[str, Any] | None]:
+    """Every figure of the report, in page order, and the days / training facts for metrics."""
     from v2gctl import figures as fg
-    from v2gctl.outputs import atomic_write_bytes, atomic_write_text, write_json
 
-    if fig_format not in fg.FORMATS:
-        raise ConfigError(f"figure format {fig_format!r} is not one of {', '.join(fg.FORMATS)}")
-    data, runs = load_runs(run_dir)
-    monitor = find_monitor(training) if training is not None else None
-    folder = Path(output) if output is not None else Path(run_dir)
-    fig_dir = folder / FIGURE_DIR
-    report = Report(folder, folder / REPORT_FILE, folder / METRICS_FILE)
-    sections: list[tuple[str, str, bytes, str]] = []
-
-    def add(name: str, title: str, fig: Any, caption: str) -> None:
-        blob = fg.to_bytes(fig, fig_format)
-        path = fig_dir / f"{name}.{fig_format}"
-        atomic_write_bytes(path, blob)
-        report.figures.append(path)
-        embed = fig_format if fig_format != "pdf" else "png"
-        sections.append(
-            (title, caption, blob if embed == fig_format else fg.to_bytes(fig, embed), embed)
-        )
-
+    scenario = data.get("scenario", {})
+    colours = {r.row["label"]: r.row["controller"] for r in runs}
+    plan: list[_Figure] = []
     first = runs[0]
     active = _per_hour(first, "v2g_active").astype(bool)
-    add(
-        "profile",
-        "Day profile",
-        fg.profile_figure(
+    plan.append(_Figure(
+        "profile", "Day profile",
+        lambda: fg.profile_figure(
             _per_hour(first, "load_multiplier"), _per_hour(first, "participation"), active,
-            str(data.get("scenario", {}).get("profile", "")),
+            str(scenario.get("profile", "")),
         ),
-        "Load multiplier λ (left) and EV participation rate (right); the V2G window is shaded.",
-    )  # fmt: skip
+        "Load multiplier λ and EV participation rate per hour; the V2G window is shaded.",
+    ))  # fmt: skip
     for ev in (False, True):
         group = [r for r in runs if r.row["ev_constraints"] == ev and r.row["controller"] != "none"]
         base = _baseline(runs, ev)
         if not group:
             continue
-        tag = "ev" if ev else "noev"
         series = {r.row["label"]: _per_hour(r, "feeder_mean_pu") for r in group}
-        add(
-            f"mean_voltage_{tag}",
+        base_series = _per_hour(base, "feeder_mean_pu") if base else None
+        plan.append(_Figure(
+            f"mean_voltage_{'ev' if ev else 'noev'}",
             f"Feeder mean voltage, EV constraints {'on' if ev else 'off'}",
-            fg.mean_voltage_figure(
-                series, _per_hour(base, "feeder_mean_pu") if base else None, active
-            ),
-            "Hourly mean of every node's voltage per controller against the baseline (dashed)"
-            " and the improvement over it; dotted: 0.95 pu.",
-        )
+            lambda s=series, b=base_series: fg.mean_voltage_figure(s, b, active, "", colours),
+            "Hourly mean of every node's voltage per controller against the baseline (black,"
+            " dashed) and the gain over it; dotted: 0.95 pu; shaded: the V2G window.",
+        ))  # fmt: skip
     fleet_runs = [r for r in runs if _has_fleet(r)]
     if fleet_runs:
         soc = {r.row["label"]: _per_hour(r, "fleet_mean_soc", "mean") for r in fleet_runs}
-        add("fleet_soc", "Fleet-average SOC", fg.fleet_figure(soc, "Fleet mean SOC", active),
-            "Mean state of charge of every EV of the fleet, per controller.")  # fmt: skip
+        plan.append(_Figure(
+            "fleet_soc", "Fleet-average SOC",
+            lambda: fg.fleet_figure(soc, "Fleet mean SOC", active, colours),
+            "Mean state of charge of every EV of the fleet, per controller.",
+        ))  # fmt: skip
         plugged = {r.row["label"]: _per_hour(r, "ev_plugged", "sum") for r in fleet_runs}
         counts = list(plugged.values())
         if all(np.array_equal(counts[0], c) for c in counts):  # availability, not control
             plugged = {"every controller": counts[0]}
-        add("ev_plugged", "Plugged-in EVs", fg.fleet_figure(plugged, "EVs plugged in", active),
-            "EVs plugged in and available for V2G, all hubs together.")  # fmt: skip
+        plan.append(_Figure(
+            "ev_plugged", "Plugged-in EVs",
+            lambda: fg.fleet_figure(plugged, "EVs plugged in", active, colours),
+            "EVs plugged in and available for V2G, all hubs together.",
+        ))  # fmt: skip
+    ratings = None
+    if "p_max_kw" in scenario and "q_max_kvar" in scenario:
+        ratings = (float(scenario["p_max_kw"]), float(scenario["q_max_kvar"]))
     for run in runs:
         buses = list(dict.fromkeys(run.hourly["bus"].astype(str)))
-        label, prefix = run.row["label"], run.row["prefix"]
-        if len(buses) > 1 and run.row["controller"] != "none":
+        label, prefix, name = run.row["label"], run.row["prefix"], run.row["controller"]
+        if len(buses) > 1 and name != "none":
             p = run.hourly.pivot(index="hour", columns="hub", values="p_grid_kw").to_numpy()
             q = run.hourly.pivot(index="hour", columns="hub", values="q_grid_kvar").to_numpy()
-            add(f"{prefix}hub_power", f"Per-hub power: {label}",
-                fg.hub_power_figure(buses, p, q, label),
-                "Active and reactive power each hub delivered to the grid.")  # fmt: skip
-        add(f"{prefix}voltage_map", f"Node voltages: {label}",
-            fg.heatmap_figure(run.voltages.to_numpy(), list(run.voltages.columns), label),
-            "Voltage of every node by hour; 0.95 and 1.05 pu marked on the bar.")  # fmt: skip
+            plan.append(_Figure(
+                f"{prefix}hub_power", f"Per-hub power: {label}",
+                lambda b=buses, p=p, q=q, t=label, c=name: fg.hub_power_figure(
+                    b, p, q, t, c, ratings),
+                "Active (solid) and reactive (dotted) power each hub delivered to the grid;"
+                " P > 0 is discharge into the grid; dashed: the hub's ratings.",
+            ))  # fmt: skip
+        plan.append(_Figure(
+            f"{prefix}voltage_map", f"Node voltages: {label}",
+            lambda r=run, b=buses: fg.heatmap_figure(
+                r.voltages.to_numpy(), list(r.voltages.columns), r.row["label"], b),
+            "Voltage of every node by hour in fixed bands; 0.95 and 1.05 pu marked on the bar,"
+            " black cells below 0.5 pu (a collapsed feeder); hub buses in bold.",
+        ))  # fmt: skip
     days_info = None
     if (Path(run_dir) / "days.csv").is_file():  # simulate --days N
         days = _read_days(Path(run_dir) / "days.csv")
         soh = days.get("end_mean_soh")
-        add("days", f"{len(days)} days on one fleet",
-            fg.days_figure(days["day"], days["violation_hours"], soh),
+        plan.append(_Figure(
+            "days", f"{len(days)} days on one fleet",
+            lambda: fg.days_figure(days["day"], days["violation_hours"], soh,
+                                   first.row["controller"]),
             "Violation hours per day and the fleet's mean SOH at the end of each day "
-            "(days.csv).")  # fmt: skip
+            "(days.csv).",
+        ))  # fmt: skip
         days_info = {"days": len(days), "violation_hours": int(days["violation_hours"].sum())}
         if soh is not None:
             days_info |= {"first_end_mean_soh": float(soh.iloc[0]),
@@ -236,14 +245,70 @@ def build_report(
     training_info = None
     if monitor is not None:
         steps, rewards = read_monitor(monitor)
-        add("training", "Training curve", fg.training_figure(steps, rewards),
-            f"Episode reward over training ({monitor.name}).")  # fmt: skip
+        plan.append(_Figure(
+            "training", "Training curve", lambda: fg.training_figure(steps, rewards),
+            f"Each episode's summed reward over training ({monitor.name}); a step's reward, as"
+            " the training progress bar shows it, is this divided by the episode's length.",
+        ))  # fmt: skip
         training_info = {
             "monitor": str(monitor),
             "episodes": len(rewards),
             "timesteps": int(steps[-1]),
             "last_mean_reward": round(float(rewards[-10:].mean()), 6),
         }
+    return plan, days_info, training_info
+
+
+def collapse_notices(runs: list[SavedRun]) -> list[str]:
+    """The CLI's collapse warnings (a node below 0.5 pu), from the saved runs."""
+    from v2gctl.metrics import collapse_notices as notices
+    from v2gctl.metrics import collapse_warning
+
+    labelled = []
+    for run in runs:
+        if run.row["summary"] and run.row["summary"].get("collapse_hours"):
+            lam = _per_hour(run, "load_multiplier")
+            message = collapse_warning(run.voltages.to_numpy(), list(run.voltages.columns), lam)
+            labelled.append((run.row["label"], message))
+    return notices(labelled)
+
+
+def build_report(
+    run_dir: Path,
+    output: Path | None = None,
+    fig_format: str = "png",
+    training: Path | None = None,
+    show_progress: bool = False,
+) -> Report:
+    """Write the figures, ``report.html`` and ``metrics.json`` for ``run_dir``.
+
+    ``show_progress``: a progress bar on stderr while the figures render (on a terminal only).
+    """
+    from v2gctl import figures as fg
+    from v2gctl.outputs import atomic_write_bytes, atomic_write_text, write_json
+    from v2gctl.progress import progress_bar
+
+    if fig_format not in fg.FORMATS:
+        raise ConfigError(f"figure format {fig_format!r} is not one of {', '.join(fg.FORMATS)}")
+    data, runs = load_runs(run_dir)
+    monitor = find_monitor(training) if training is not None else None
+    folder = Path(output) if output is not None else Path(run_dir)
+    report = Report(folder, folder / REPORT_FILE, folder / METRICS_FILE)
+    plan, days_info, training_info = figure_plan(data, runs, Path(run_dir), monitor)
+    sections: list[tuple[str, str, bytes, str]] = []
+    with contextlib.ExitStack() as stack:
+        advance = stack.enter_context(progress_bar(len(plan), "report")) if show_progress else None
+        for item in plan:
+            fig = item.build()
+            blob = fg.to_bytes(fig, fig_format)
+            path = folder / FIGURE_DIR / f"{item.name}.{fig_format}"
+            atomic_write_bytes(path, blob)
+            report.figures.append(path)
+            embed = fig_format if fig_format != "pdf" else "png"
+            shown = blob if embed == fig_format else fg.to_bytes(fig, embed)
+            sections.append((item.title, item.caption, shown, embed))
+            if advance is not None:
+                advance(item.name)
     metrics = _metrics(data, runs, report, training_info)
     if days_info is not None:
         metrics["days"] = days_info
@@ -266,6 +331,7 @@ def _metrics(
         "scenario": data.get("scenario", {}),
         "paper_scenario": bool(data.get("paper_scenario", False)),
         "notes": data.get("notes", []),
+        "warnings": collapse_notices(runs),
         "runs": rows,
         "figures": [p.relative_to(report.folder).as_posix() for p in report.figures],
         "training": training,
@@ -307,18 +373,58 @@ def _tables(metrics: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-_CSS = """body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em;color:#222}
+_CSS = """body{font-family:sans-serif;max-width:110em;margin:2em auto;padding:0 1.5em;color:#222}
 table{border-collapse:collapse;font-size:0.85em;margin:1em 0}
 th,td{border-bottom:1px solid #ccc;padding:0.2em 0.5em;text-align:right}
 th:first-child,td:first-child{text-align:left}tr.error td{color:#b00}
-figure{margin:1.5em 0}figure img{max-width:100%;width:32em}figcaption{font-size:0.9em;color:#555}"""
+table.scenario th{text-align:left;font-weight:normal;color:#555}table.scenario td{text-align:left}
+p.warning{border-left:4px solid #b00;background:#fdf0ef;padding:0.5em 0.8em;max-width:60em}
+.figures{display:grid;grid-template-columns:repeat(auto-fill,minmax(min(100%,34em),1fr));gap:1.5em}
+figure{margin:0}figure h3{margin:0 0 0.3em}figure img{width:100%;height:auto}
+figcaption{font-size:0.9em;color:#555}"""
+#: The scenario's fields as a reader names them, with units; other fields show as they are.
+_SCENARIO_ROWS = {
+    "feeder": ("Feeder", "{}"),
+    "profile": ("Day profile", "{}"),
+    "load_scale": ("Load scale", "×{:g}"),
+    "hubs": ("Hub buses", "{}"),
+    "p_max_kw": ("Hub rating P", "{:g} kW"),
+    "q_max_kvar": ("Hub rating Q", "{:g} kvar"),
+    "hub_vminpu": ("Hub constant-P floor", "{:g} pu"),
+    "regulators": ("Voltage regulators", "{}"),
+    "fleet": ("Fleet", "{}"),
+    "seed": ("Seed", "{}"),
+}
+
+
+def _scenario_value(key: str, value: Any) -> str:
+    if key == "hubs" and isinstance(value, list):
+        return ", ".join(str(v) for v in value)
+    if key == "regulators" and isinstance(value, bool):
+        return "active" if value else "taps held at neutral (the paper's setup)"
+    if isinstance(value, bool):
+        return "on" if value else "off"
+    try:
+        return _SCENARIO_ROWS[key][1].format(value)
+    except (KeyError, ValueError, TypeError):
+        return str(value)
+
+
+def scenario_table(scenario: dict[str, Any]) -> str:
+    """The scenario as a two-column table, known fields first in a reader's order."""
+    keys = [k for k in _SCENARIO_ROWS if k in scenario]
+    keys += sorted(k for k in scenario if k not in _SCENARIO_ROWS)
+    rows = [
+        f"<tr><th>{html.escape(_SCENARIO_ROWS.get(k, (k, ''))[0])}</th>"
+        f"<td>{html.escape(_scenario_value(k, scenario[k]))}</td></tr>"
+        for k in keys
+    ]
+    return "<table class='scenario'>" + "".join(rows) + "</table>"
 
 
 def _html(
     data: dict[str, Any], metrics: dict[str, Any], sections: list[tuple[str, str, bytes, str]]
 ) -> str:
-    scenario = data.get("scenario", {})
-    desc = ", ".join(f"{k} {v}" for k, v in sorted(scenario.items()))
     paper = (
         "The scenario is the paper's: published rows are shown beside ours."
         if metrics["paper_scenario"]
@@ -327,16 +433,21 @@ def _html(
     mime = {"png": "image/png", "svg": "image/svg+xml"}
     parts = [
         "<!DOCTYPE html>",
-        "<html lang='en'><head><meta charset='utf-8'><title>v2gctl report</title>",
-        f"<style>{_CSS}</style></head><body>",
+        "<html lang='en'><head><meta charset='utf-8'>",
+        "<meta name='viewport' content='width=device-width, initial-scale=1'>",
+        f"<title>v2gctl report</title><style>{_CSS}</style></head><body>",
         "<h1>v2gctl report</h1>",
-        f"<p>{html.escape(desc)}</p><p>{html.escape(paper)}</p>",
+        "<h2>Scenario</h2>",
+        scenario_table(data.get("scenario", {})),
+        f"<p>{html.escape(paper)}</p>",
+        *[f"<p class='warning'>warning: {html.escape(w)}</p>" for w in metrics["warnings"]],
         "<h2>Summary</h2>",
         "<p>Mean, Min, Max: of the hourly mean of every node's voltage (pu); Viol.: hours whose"
         " mean is below 0.95 pu; Δ: ours minus the paper's.</p>",
         _tables(metrics),
         *[f"<p class='note'>note: {html.escape(n)}</p>" for n in metrics["notes"]],
         "<h2>Figures</h2>",
+        "<div class='figures'>",
     ]
     for title, caption, blob, fmt in sections:
         src = f"data:{mime[fmt]};base64,{base64.b64encode(blob).decode('ascii')}"
@@ -344,5 +455,5 @@ def _html(
             f"<figure><h3>{html.escape(title)}</h3><img alt='{html.escape(title)}' src='{src}'>"
             f"<figcaption>{html.escape(caption)}</figcaption></figure>"
         )
-    parts.append("</body></html>")
+    parts.append("</div></body></html>")
     return "\n".join(parts) + "\n"

@@ -45,6 +45,7 @@ def report(
         folder,
         fig_format,
         Path(training) if training else None,
+        show_progress=True,
     )
     for path in result.figures:
         click.echo(f"  {path}", err=True)

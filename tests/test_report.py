@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import html
 import json
 import re
 from pathlib import Path
@@ -114,3 +115,59 @@ def test_report_of_a_damaged_summary_is_a_clean_error(tmp_path):
     result = CliRunner().invoke(main, ["report", str(run)])
     assert result.exit_code == 2
     assert "cannot be read as a run summary" in result.stderr
+
+
+def test_report_page_shows_the_scenario_as_a_table_and_the_collapse_warning(
+    aggressive_five_hub_compare, tmp_path: Path
+) -> None:
+    from v2gctl.cli_options import collapse_message
+    from v2gctl.metrics import collapse_notices
+
+    comparison, folder = aggressive_five_hub_compare
+    report = build_report(folder, tmp_path / "out")
+    page = report.html.read_text(encoding="utf-8")
+    scenario = re.search(r"<table class='scenario'>(.*?)</table>", page)
+    assert scenario is not None
+    cells = dict(re.findall(r"<tr><th>(.*?)</th><td>(.*?)</td></tr>", scenario.group(1)))
+    assert cells["Hub buses"] == "890, 844, 832, 830, 860"
+    assert cells["Day profile"] == "aggressive" and cells["Hub rating P"] == "500 kW"
+    assert cells["Voltage regulators"].startswith("taps held at neutral")
+    assert "hubs [" not in page and "regulators False" not in page  # no raw dict dump
+    # the very lines the CLI prints (v2gctl: warning: ...), from the saved files
+    cli = collapse_notices([(r.label, collapse_message(r.result)) for r in comparison.rows])
+    assert cli and any("Baseline (no EV)" in line for line in cli)
+    shown = re.findall(r"<p class='warning'>warning: (.*?)</p>", page)
+    assert shown == [html.escape(line) for line in cli]
+    assert json.loads(report.metrics.read_text())["warnings"] == cli
+
+
+def test_report_of_a_run_without_collapse_warns_of_none(five_hub_run: Path, tmp_path) -> None:
+    page = build_report(five_hub_run, tmp_path / "out").html.read_text(encoding="utf-8")
+    assert "class='warning'" not in page  # mild load: every node stays above 0.5 pu
+
+
+def test_progress_bar_only_on_a_terminal() -> None:
+    import io
+
+    from rich.console import Console
+
+    from v2gctl.progress import progress_bar
+
+    piped, tty = io.StringIO(), io.StringIO()
+    with progress_bar(3, "report", Console(file=piped)) as advance:
+        for name in ("a", "b", "c"):
+            advance(name)
+    assert piped.getvalue() == ""
+    with progress_bar(3, "report", Console(file=tty, force_terminal=True, width=80)) as advance:
+        for name in ("a", "b", "c"):
+            advance(name)
+    assert "report" in tty.getvalue() and "3/3" in tty.getvalue()
+
+
+def test_report_command_prints_no_progress_when_piped(tmp_path: Path) -> None:
+    run = tmp_path / "sim"
+    CliRunner().invoke(main, ["simulate", "--no-ev-constraints", "--output", str(run)])
+    result = CliRunner().invoke(main, ["report", str(run)])
+    assert result.exit_code == 0, result.output
+    assert "\x1b[" not in result.stderr and "━" not in result.stderr
+    assert result.stdout.strip() == str(run / "report.html")

@@ -158,7 +158,8 @@ def mean_voltage_figure(
         _window(top, v2g_active)
         top.axhline(V_LIMITS[0], **palette.LIMIT_STYLE, label=f"{V_LIMITS[0]} pu")
         if baseline is not None:
-            _hourly(top, baseline, label="baseline", zorder=3, **palette.line_style(palette.BASELINE))
+            style = palette.line_style(palette.BASELINE)
+            _hourly(top, baseline, label="baseline", zorder=3, **style)  # on top where equal
         for label, series in runs.items():
             _hourly(top, series, label=label, **palette.line_style(_controller(label, controllers)))
         top.set_ylabel("Mean voltage, pu")

@@ -166,3 +166,23 @@ def test_cli_table_csv_and_fail_on_violation(tmp_path: Path) -> None:
     assert code == 2  # a non-empty folder without --force
     code, _ = _cli("--controllers", "none", "--ev-constraints", "--output", str(tmp_path / "x"))
     assert code == 2  # compare runs both settings: the option does not exist
+
+
+def test_gap_notes_never_print_negative_zero_and_call_the_oracle_best_possible() -> None:
+    rows = [
+        cmp.ComparisonRow("droop", False, {"violation_hours": 7, "min": 0.930999998}),
+        cmp.ComparisonRow("oracle", False, {"violation_hours": 7, "min": 0.931}),
+    ]
+    (note,) = cmp.reference_gaps(rows)
+    assert "Min +0.0000 pu" in note and "-0.0000" not in note
+    assert "best possible: 7 h" in note and "upper bound" not in note
+
+
+def test_notes_are_not_wrapped_when_piped(capsys: pytest.CaptureFixture[str]) -> None:
+    from v2gctl.comparison_table import print_comparison
+
+    note = "a note long enough to pass eighty columns, " * 3 + "the end"
+    comparison = cmp.Comparison(PAPER_MILD, [], [note])
+    print_comparison(comparison, Path("runs/a-folder-whose-name-is-long-too"))
+    lines = capsys.readouterr().out.splitlines()
+    assert f"note: {note}" in lines  # one line, not cut mid-phrase at 80 columns

@@ -202,7 +202,8 @@ def test_training_curve_says_per_episode_and_scales_violations_0_to_100() -> Non
     fig = _other_figures()["training"]
     reward, share = fig.axes
     assert "Episode reward" in reward.get_ylabel()
-    assert share.get_ylim() == (0, 100)  # a constant 100 % is not drawn on a 96-104 axis
+    low, high = share.get_ylim()  # a constant 100 % is not drawn on a 96-104 % axis
+    assert low <= 0 and high >= 100 and high - low <= 110
 
 
 def test_unknown_format_is_a_config_error() -> None:

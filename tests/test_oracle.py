@@ -132,5 +132,6 @@ def test_compare_notes_each_gap_to_the_oracle():
     ]
     notes = reference_gaps(rows)
     assert notes == [
-        "Droop (no EV): +2 violation h, Min -0.0003 pu vs the oracle (upper bound: 3 h, Min 0.9449)"
+        "Droop (no EV): +2 violation h, Min -0.0003 pu vs the oracle "
+        "(best possible: 3 h, Min 0.9449)"
     ]

@@ -6,6 +6,7 @@ import io
 import json
 
 import pandas as pd
+import pytest
 from click.testing import CliRunner
 
 from v2gctl.cli import main
@@ -95,3 +96,12 @@ def test_sweep_exit_codes(tmp_path):
     (other / "x.txt").write_text("mine")
     refused = run(["--ev-constraints", "off", "--output", str(other)])
     assert refused.exit_code == 2 and "pass --force" in refused.stderr
+
+
+@pytest.mark.parametrize("command", ["sweep", "compare", "simulate", "train"])
+def test_help_keeps_the_default_folder_on_one_line(command: str) -> None:
+    for width in range(50, 131, 3):
+        result = CliRunner().invoke(main, [command, "--help"], terminal_width=width)
+        assert result.exit_code == 0, result.output
+        assert "v2gctl-runs/" in result.output
+        assert not any(line.endswith("v2gctl-") for line in result.output.splitlines()), width

@@ -207,13 +207,17 @@ def run_comparison(
     return Comparison(scenario, rows, notes)
 
 
-# -- the oracle as the upper bound (v2gctl.controllers.oracle, docs/oracle.md) --------------
+# -- the oracle as the best possible row (v2gctl.controllers.oracle, docs/oracle.md) -------
 #: The controller every other row is measured against, where it ran.
 REFERENCE = "oracle"
 
 
 def reference_gaps(rows: Sequence[ComparisonRow]) -> list[str]:
-    """One note per row: its gap to the oracle's row of the same EV setting (upper bound)."""
+    """One note per row: its gap to the oracle's row of the same EV setting.
+
+    The oracle is the best possible row: the fewest violation hours (a lower bound on them)
+    and the highest Min, so "upper bound" would be wrong for half its figures.
+    """
     notes = []
     for ev in (False, True):
         ref = next((r for r in rows if r.controller == REFERENCE and r.ev_constraints == ev), None)
@@ -226,10 +230,15 @@ def reference_gaps(rows: Sequence[ComparisonRow]) -> list[str]:
             s = row.summary
             notes.append(
                 f"{row.label}: {s['violation_hours'] - best['violation_hours']:+d} violation h, "
-                f"Min {s['min'] - best['min']:+.4f} pu vs the oracle (upper bound: "
+                f"Min {signed(s['min'] - best['min'], 4)} pu vs the oracle (best possible: "
                 f"{best['violation_hours']} h, Min {best['min']:.4f})"
             )
     return notes
+
+
+def signed(value: float, digits: int) -> str:
+    """``value`` with its sign at ``digits`` decimals, never ``-0.0000`` (a rounded zero)."""
+    return f"{round(float(value), digits) + 0.0:+.{digits}f}"
 
 
 def run_prefix(controller: str, ev_constraints: bool) -> str:

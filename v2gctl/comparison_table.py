@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from v2gctl.comparison import Comparison, ComparisonRow, battery_figure
+from v2gctl.comparison import Comparison, ComparisonRow, battery_figure, signed
 
 _PAPER_COLS = ("mean", "min", "max", "violation_hours")
 
@@ -32,7 +32,7 @@ def _diff(row: ComparisonRow) -> list[str]:
     d = row.difference
     if not d:
         return ["—"] * 2
-    return [f"{d['mean']:+.3f}", f"{d['violation_hours']:+d}"]
+    return [signed(d["mean"], 3), f"{d['violation_hours']:+d}"]
 
 
 def title(comparison: Comparison) -> str:
@@ -111,13 +111,16 @@ def print_comparison(comparison: Comparison, folder: Path) -> None:
     from rich.console import Console
 
     console = Console()
+    # Piped or redirected, a line is a line: rich would otherwise wrap notes at 80 columns,
+    # mid-phrase, for grep and for the reader of a log.
+    wrap = {"soft_wrap": not console.is_terminal}
     console.print(voltage_table(comparison))
     console.print(detail_table(comparison))
     for row in comparison.rows:
         if not row.ok and row.error not in comparison.notes:
-            console.print(f"{row.label}: {row.error}", style="red")
+            console.print(f"{row.label}: {row.error}", style="red", **wrap)
     for note in comparison.notes:
-        console.print(f"note: {note}", style="yellow")
+        console.print(f"note: {note}", style="yellow", **wrap)
     if not comparison.paper_scenario:
         console.print("not the paper's scenario: no published rows to compare", style="dim")
-    console.print(f"results in {folder} (v2gctl report {folder})", style="dim")
+    console.print(f"results in {folder} (v2gctl report {folder})", style="dim", **wrap)

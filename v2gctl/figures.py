@@ -359,7 +359,8 @@ def training_figure(
             share = np.asarray(violation_rate, dtype=float) * 100
             axes[1].plot(t, share, color=tone, alpha=0.35, lw=0.8)
             axes[1].plot(t[n - 1 :], np.convolve(share, np.ones(n) / n, mode="valid"), color=tone)
-            axes[1].set_ylim(0, 100)
+            axes[1].set_ylim(-4, 104)  # the whole 0-100 % scale, a flat 100 % off the spine
+            axes[1].set_yticks(range(0, 101, 25))
             axes[1].set_ylabel("Steps in violation, %")
         (axes if panels == 1 else axes[-1]).set_xlabel("Environment steps")
         _legend(fig)

@@ -12,6 +12,7 @@ from v2gctl.cli_options import (
     build_scenario,
     collapse_message,
     common_options,
+    output_help,
     scenario_options,
     warn_if_collapsed,
 )
@@ -41,7 +42,7 @@ def _scenario_options_but_ev(func: Callable[..., Any]) -> Callable[..., Any]:
     help="Exit 1 when a controller other than the baseline `none` leaves a violation hour.",
 )
 @click.option(
-    "--output", type=click.Path(), help="Output folder (default v2gctl-runs/compare/...)."
+    "--output", type=click.Path(), help=output_help("Output folder.", "v2gctl-runs/compare/...")
 )
 @click.option("--force", is_flag=True, help="Overwrite a non-empty --output folder.")
 @common_options

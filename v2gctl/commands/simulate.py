@@ -11,6 +11,7 @@ from v2gctl.cli_options import (
     build_scenario,
     collapse_message,
     common_options,
+    output_help,
     parse_options,
     scenario_options,
     warn_if_collapsed,
@@ -41,7 +42,7 @@ from v2gctl.multiday import MAX_DAYS
     help="Consecutive days on one fleet: SOH carries over and every EV recharges overnight to "
     "its first morning's SOC. Writes days.csv (a row per day); the other files are the last day.",
 )
-@click.option("--output", type=click.Path(), help="Output folder (default v2gctl-runs/...).")
+@click.option("--output", type=click.Path(), help=output_help("Output folder.", "v2gctl-runs/..."))
 @click.option("--force", is_flag=True, help="Overwrite a non-empty --output folder.")
 @common_options
 def simulate(
@@ -88,11 +89,14 @@ def simulate(
         return
     from v2gctl.multiday import day_row, days_frame
     from v2gctl.outputs import write_csv
+    from v2gctl.progress import progress_bar
 
     rows, collapsed = [], []
-    for result in sim.iter_days(ctrl, days, name=controller):  # keeps only the last day
-        rows.append(day_row(result))
-        collapsed.append((f"day {result.meta['day']}", collapse_message(result)))
+    with progress_bar(days, "days") as advance:  # a bar on a terminal's stderr only
+        for result in sim.iter_days(ctrl, days, name=controller):  # keeps only the last day
+            rows.append(day_row(result))
+            collapsed.append((f"day {result.meta['day']}", collapse_message(result)))
+            advance(f"day {result.meta['day']}")
     frame = days_frame(rows)
     write_csv(folder / "days.csv", frame)
     write_day(result, folder)

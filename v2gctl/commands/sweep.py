@@ -8,7 +8,7 @@ from typing import Any
 
 import click
 
-from v2gctl.cli_options import common_options, scenario_options
+from v2gctl.cli_options import common_options, output_help, scenario_options
 from v2gctl.sweep import EXECUTORS
 
 #: Shared scenario options kept as they are (every task gets the same value), and the
@@ -85,7 +85,7 @@ def _fixed_scenario_options(func: Callable[..., Any]) -> Callable[..., Any]:
 @click.option(
     "--output",
     type=click.Path(file_okay=False),
-    help="Sweep folder (default v2gctl-runs/sweep/<grid id>); an existing sweep is resumed.",
+    help=output_help("Sweep folder; an existing sweep is resumed.", "v2gctl-runs/sweep/<grid id>"),
 )
 @click.option("--force", is_flag=True, help="Use a non-empty --output folder that is no sweep.")
 @common_options

@@ -7,7 +7,7 @@ from typing import Any
 
 import click
 
-from v2gctl.cli_options import FORMATS
+from v2gctl.cli_options import FORMATS, output_help
 
 
 @click.command()
@@ -63,7 +63,9 @@ from v2gctl.cli_options import FORMATS
     help="Fixed torch thread count (part of what makes weights reproducible).",
 )
 @click.option("--checkpoint-every", type=int, default=5_000, show_default=True)
-@click.option("--output", type=click.Path(), help="Run folder (default v2gctl-runs/train/...).")
+@click.option(
+    "--output", type=click.Path(), help=output_help("Run folder.", "v2gctl-runs/train/...")
+)
 @click.option(
     "--resume",
     is_flag=True,

@@ -42,7 +42,7 @@ def _number(key: str, text: str, low: float, high: float) -> float:
 
 
 class Oracle(Controller):
-    """Centralised optimal dispatch with perfect knowledge of the day (an upper bound).
+    """Centralised optimal dispatch with perfect knowledge of the day (the best possible).
 
     Options (``--option KEY=VALUE``):
         threshold: the hourly-mean voltage below which an hour is a violation (0.95 pu).
@@ -54,7 +54,7 @@ class Oracle(Controller):
     """
 
     OPTIONS: ClassVar[tuple[str, ...]] = ("threshold", "margin", "v_max", "objective")
-    description = "optimal dispatch with perfect knowledge of the day (SLP on OpenDSS; upper bound)"
+    description = "optimal dispatch knowing the whole day (SLP on OpenDSS; the best possible)"
 
     def __init__(self, context: ControllerContext, **options: str) -> None:
         self.context = context

@@ -170,7 +170,8 @@ def hyperparameters(config: TrainConfig) -> dict[str, Any]:
 
 
 def _progress_callback(total: int, enabled: bool) -> Any:
-    """A tqdm bar on stderr with the recent mean reward and violation rate."""
+    """A tqdm bar on stderr with the mean reward of the last 1000 steps (a step's, not an
+    episode's as in the training curve) and their violation rate."""
     from collections import deque
 
     from stable_baselines3.common.callbacks import BaseCallback
@@ -197,7 +198,7 @@ def _progress_callback(total: int, enabled: bool) -> Any:
             if self.n_calls % 100 == 0:
                 mean_r = sum(self.rewards) / len(self.rewards)
                 rate = sum(self.violations) / len(self.violations)
-                self.bar.set_postfix(reward=f"{mean_r:.1f}", violations=f"{rate:.1%}")
+                self.bar.set_postfix(reward_per_step=f"{mean_r:.2f}", violations=f"{rate:.1%}")
             return True
 
         def _on_training_end(self) -> None:
@@ -391,28 +392,14 @@ def read_monitor(path: Path) -> Any:
 
 
 def write_training_curve(monitor_csv: Path, figure: Path) -> None:
-    """Episode reward and violation rate against env steps (matplotlib object API, Agg)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    """Episode reward (an episode's sum) and violation rate against env steps, in the
+    report's style (:func:`v2gctl.figures.training_figure`)."""
+    from v2gctl import figures
 
     data = read_monitor(monitor_csv)
-    fig = Figure(figsize=(7, 4.5), layout="constrained")
-    FigureCanvasAgg(fig)
-    ax_r, ax_v = fig.subplots(2, 1, sharex=True)
-    steps = data["l"].cumsum()
-    window = max(1, min(10, len(data)))
-    ax_r.plot(steps, data["r"], lw=0.6, alpha=0.4, label="episode")
-    ax_r.plot(steps, data["r"].rolling(window, min_periods=1).mean(), lw=1.5, label="mean")
-    ax_r.set_ylabel("episode reward")
-    ax_r.legend(loc="lower right")
-    ax_v.plot(steps, 100 * data["violation_rate"], lw=0.6, alpha=0.4)
-    ax_v.plot(steps, 100 * data["violation_rate"].rolling(window, min_periods=1).mean(), lw=1.5)
-    ax_v.set_ylabel("steps with a violation, %")
-    ax_v.set_xlabel("environment steps")
-    fig.suptitle("SAC phase 1: training curve")
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=120, metadata={"Software": None})
-    atomic_write_bytes(figure, buffer.getvalue())
+    rate = data.get("violation_rate")
+    fig = figures.training_figure(data["l"].cumsum(), data["r"], violation_rate=rate)
+    atomic_write_bytes(figure, figures.to_bytes(fig, "png"))
 
 
 def _model_bytes(model: Any) -> bytes:

@@ -171,3 +171,19 @@ def test_report_command_prints_no_progress_when_piped(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     assert "\x1b[" not in result.stderr and "━" not in result.stderr
     assert result.stdout.strip() == str(run / "report.html")
+
+
+def test_screenshot_script_says_so_without_a_browser(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    script = Path(__file__).parent.parent / "docs" / "report_screenshot.py"
+    done = subprocess.run(
+        [sys.executable, str(script), "--output", str(tmp_path / "shot.png")],
+        env={"PATH": str(tmp_path)},  # no chromium on it
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 2
+    assert done.stderr.startswith("report_screenshot: error: no headless browser")
+    assert not (tmp_path / "shot.png").exists()

@@ -108,8 +108,9 @@ def build_scenario(kw: dict[str, Any]) -> Any:
 
 def output_help(what: str, default: str) -> str:
     """An --output help text whose default folder stays on one line: click would otherwise
-    break ``v2gctl-runs/...`` after the hyphen (``\\b`` marks a paragraph click keeps)."""
-    return f"{what}\n\n\b\ndefault: {default}"
+    break ``v2gctl-runs/...`` after the hyphen (``\\b`` marks lines click keeps as they are,
+    so ``what`` must be short)."""
+    return f"\b\n{what}\n(default: {default})"
 
 
 def common_options(func: Callable[..., Any]) -> Callable[..., Any]:

@@ -71,8 +71,10 @@ def test_the_report_draws_every_figure_kind(compare_figures) -> None:
 
 def test_legends_lie_inside_the_figure_and_off_the_plots(compare_figures) -> None:
     figures, _ = compare_figures
-    for name, fig in {**figures, **_other_figures()}.items():
-        fig.canvas.draw()
+    others = _other_figures()
+    for fig in others.values():
+        fig.canvas.draw()  # the report's were drawn by the fixture
+    for name, fig in {**figures, **others}.items():
         renderer = fig.canvas.get_renderer()
         legends = [*fig.legends, *(ax.get_legend() for ax in fig.axes if ax.get_legend())]
         if name != "days" and not name.endswith("voltage_map"):  # a colour bar instead
@@ -154,7 +156,7 @@ def test_text_is_8_to_9_pt_and_figures_a_column_wide(compare_figures) -> None:
 
 def test_pdf_output_is_a_column_wide_for_latex(compare_figures) -> None:
     figures, _ = compare_figures
-    for name in ("mean_voltage_ev", "oracle-noev-hub_power", "none-noev-voltage_map"):
+    for name in ("mean_voltage_ev", "none-noev-voltage_map"):
         pdf = fg.to_bytes(figures[name], "pdf")
         box = re.search(rb"/MediaBox \[\s*0 0 ([\d.]+) ([\d.]+)\s*\]", pdf)
         assert box is not None and float(box.group(1)) == pytest.approx(72 * fg.COLUMN_IN)

@@ -117,8 +117,16 @@ def test_report_of_a_damaged_summary_is_a_clean_error(tmp_path):
     assert "cannot be read as a run summary" in result.stderr
 
 
+@pytest.fixture
+def no_figures(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The page without rendering figures (tested in test_figures): seconds, not tens."""
+    from v2gctl import report
+
+    monkeypatch.setattr(report, "figure_plan", lambda *args: ([], None, None))
+
+
 def test_report_page_shows_the_scenario_as_a_table_and_the_collapse_warning(
-    aggressive_five_hub_compare, tmp_path: Path
+    aggressive_five_hub_compare, tmp_path: Path, no_figures: None
 ) -> None:
     from v2gctl.cli_options import collapse_message
     from v2gctl.metrics import collapse_notices
@@ -141,7 +149,9 @@ def test_report_page_shows_the_scenario_as_a_table_and_the_collapse_warning(
     assert json.loads(report.metrics.read_text())["warnings"] == cli
 
 
-def test_report_of_a_run_without_collapse_warns_of_none(five_hub_run: Path, tmp_path) -> None:
+def test_report_of_a_run_without_collapse_warns_of_none(
+    five_hub_run: Path, tmp_path: Path, no_figures: None
+) -> None:
     page = build_report(five_hub_run, tmp_path / "out").html.read_text(encoding="utf-8")
     assert "class='warning'" not in page  # mild load: every node stays above 0.5 pu
 

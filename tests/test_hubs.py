@@ -45,3 +45,10 @@ def test_fuzz_hub_lists(text):
         assert "\n" not in str(exc)
     else:
         assert len(set(buses)) == len(buses) and all(buses)
+
+
+@pytest.mark.parametrize("items", [[None], [["890"]], ["890", 3]])
+def test_non_string_bus_entries_are_config_errors(items):
+    # A grid file's `hubs = [[None]]` reached `.strip()` on None (AttributeError).
+    with pytest.raises(ConfigError, match="not a bus name"):
+        parse_hub_buses(items)

@@ -40,6 +40,9 @@ class Hub:
 def parse_hub_buses(text: str | Sequence[str]) -> tuple[str, ...]:
     """Split ``"890,844"`` into bus names; reject empty, malformed and duplicated entries."""
     items = text.split(",") if isinstance(text, str) else list(text)
+    for item in items:
+        if not isinstance(item, str):
+            raise ConfigError(f"hub list {text!r} has {item!r}, not a bus name; use e.g. 890,844")
     buses = tuple(item.strip().lower() for item in items)
     if not buses or any(not b for b in buses):
         raise ConfigError(f"hub list {text!r} has an empty entry; use e.g. 890,844,832")

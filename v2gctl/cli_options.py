@@ -11,6 +11,8 @@ import click
 from v2gctl.errors import ConfigError
 
 FORMATS = ("table", "json", "csv")
+#: As :data:`v2gctl.metrics.METRIC_NODES` (not imported: numpy stays out of CLI start-up).
+METRIC_NODES = ("all", "primary")
 
 
 def parse_options(pairs: tuple[str, ...]) -> dict[str, str]:
@@ -36,7 +38,8 @@ def scenario_options(func: Callable[..., Any]) -> Callable[..., Any]:
             "--hubs",
             default="890",
             show_default=True,
-            help="Comma-separated hub buses, e.g. 890,844,832,830,860.",
+            help="Comma-separated hub buses, e.g. 890,844,832,830,860, or auto:N to site N hubs "
+            "on three-phase primary buses (greedy on voltage sensitivity at the day's peak).",
         ),
         click.option(
             "--feeder",
@@ -88,14 +91,39 @@ def scenario_options(func: Callable[..., Any]) -> Callable[..., Any]:
     return func
 
 
+def day_options(func: Callable[..., Any]) -> Callable[..., Any]:
+    """--load-scale and --metric-nodes: simulate and compare (sweep has its own load axis)."""
+    options = [
+        click.option(
+            "--load-scale",
+            type=float,
+            default=1.0,
+            show_default=True,
+            help="Multiply the profile's load multipliers, in (0, 10]: fits a shipped day to a "
+            "feeder of another nominal load (ieee8500: 0.4).",
+        ),
+        click.option(
+            "--metric-nodes",
+            type=click.Choice(METRIC_NODES),
+            default="all",
+            show_default=True,
+            help="Nodes every summary figure is taken over: all (the paper's) or primary "
+            "(base >= 1 kV; leaves out low-voltage secondaries).",
+        ),
+    ]
+    for option in reversed(options):
+        func = option(func)
+    return func
+
+
 def build_scenario(kw: dict[str, Any]) -> Any:
-    from v2gctl.hubs import parse_hub_buses
+    from v2gctl.hubs import parse_hub_spec
     from v2gctl.simulation import Scenario
 
     return Scenario(
         feeder=kw.pop("feeder"),
         profile=kw.pop("profile"),
-        hubs=parse_hub_buses(kw.pop("hubs")),
+        hubs=parse_hub_spec(kw.pop("hubs")),
         p_max_kw=kw.pop("p_max"),
         q_max_kvar=kw.pop("q_max"),
         hub_vminpu=kw.pop("hub_vminpu"),
@@ -103,6 +131,8 @@ def build_scenario(kw: dict[str, Any]) -> Any:
         ev_constraints=kw.pop("ev_constraints"),
         fleet=kw.pop("fleet"),
         seed=kw.pop("seed"),
+        load_scale=kw.pop("load_scale", 1.0),
+        metric_nodes=kw.pop("metric_nodes", "all"),
     )
 
 

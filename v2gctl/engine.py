@@ -19,6 +19,15 @@ import numpy as np
 
 from v2gctl.errors import ConfigError, SolveError
 
+#: Control iterations per solve (OpenDSS's ``maxcontroliter``, default 10). The IEEE 8500-node
+#: feeder's regulators need 18 to 30 from a flat start; a generous limit costs nothing on feeders
+#: that settle sooner (the loop stops when no control acts).
+MAX_CONTROL_ITERATIONS = 100
+#: Tap steps a regulator may move per control iteration (each RegControl's ``maxtapchange``;
+#: OpenDSS's default 16 jumps to the end of the range at once). One step per iteration, as the
+#: IEEE 123 source's own run script sets, makes the regulator loop converge monotonically.
+MAX_TAP_CHANGE = 1
+
 #: Steps of the setpoint ramp used to recover a diverged solve (fractions of the target).
 RECOVERY_RAMP = (0.1, 0.25, 0.5, 0.75, 1.0)
 
@@ -58,6 +67,10 @@ class FeederEngine:
         tolerance: power-flow convergence tolerance in pu. OpenDSS's default 1e-4 leaves
             answers that depend on the starting point by ~1e-5 pu; 1e-6 makes them agree to
             ~1e-7 for a few more iterations.
+        max_control_iterations: control-loop iteration limit per solve (regulators, capacitor
+            controls); see :data:`MAX_CONTROL_ITERATIONS`.
+        max_tap_change: tap steps each active regulator may move per control iteration; see
+            :data:`MAX_TAP_CHANGE` (``None`` keeps each RegControl's own setting).
     """
 
     def __init__(
@@ -67,11 +80,21 @@ class FeederEngine:
         regulators: bool = False,
         max_iterations: int = 100,
         tolerance: float = 1e-6,
+        max_control_iterations: int = MAX_CONTROL_ITERATIONS,
+        max_tap_change: int | None = MAX_TAP_CHANGE,
     ) -> None:
         self.master = Path(master).resolve()
         self.regulators = regulators
         self.max_iterations = max_iterations
         self.tolerance = tolerance
+        if not 1 <= max_control_iterations <= 10_000:
+            raise ConfigError(
+                f"max_control_iterations {max_control_iterations} must be in [1, 10000]"
+            )
+        if max_tap_change is not None and not 1 <= max_tap_change <= 32:
+            raise ConfigError(f"max_tap_change {max_tap_change} must be in [1, 32] or None")
+        self.max_control_iterations = max_control_iterations
+        self.max_tap_change = max_tap_change
         self._hub_buses: tuple[str, ...] = ()
         self._hub_model = HubModel()
         self._load_mult = 1.0
@@ -94,11 +117,16 @@ class FeederEngine:
         self._command(f'compile "{self.master}"', what=f"compile {self.master}")
         if self._dss.Circuit.NumNodes() == 0:
             raise ConfigError(f"feeder {self.master} compiled to an empty circuit")
+        names = self._dss.RegControls.AllNames() or []
+        regcontrols = [n for n in names if n and n.lower() != "none"]
         if not self.regulators:
-            for name in self._dss.RegControls.AllNames() or []:
-                if name and name.lower() != "none":
-                    self._command(f"RegControl.{name}.enabled=no")
+            for name in regcontrols:
+                self._command(f"RegControl.{name}.enabled=no")
             self._command("set controlmode=static")
+        elif self.max_tap_change is not None:
+            for name in regcontrols:
+                self._command(f"RegControl.{name}.maxtapchange={self.max_tap_change}")
+        self._command(f"set maxcontroliter={self.max_control_iterations}")
         self._dss.Solution.MaxIterations(self.max_iterations)
         self._dss.Solution.Convergence(self.tolerance)
         model = self._hub_model
@@ -145,6 +173,14 @@ class FeederEngine:
         return np.array(
             [self._node_index[f"{bus.lower()}.{n}"] for n in self.bus_nodes(bus)], dtype=int
         )
+
+    def node_base_kv_ll(self) -> np.ndarray:
+        """Each node's bus base voltage, line-to-line kV, in :attr:`node_names` order."""
+        bus_kv = {}
+        for bus in self.bus_names:
+            self._dss.Circuit.SetActiveBus(bus)
+            bus_kv[bus] = float(self._dss.Bus.kVBase()) * np.sqrt(3.0)
+        return np.array([bus_kv[n.split(".")[0]] for n in self.node_names])
 
     def three_phase_buses(self) -> tuple[str, ...]:
         """Buses with phases 1, 2 and 3: where a three-phase hub can connect."""
@@ -284,5 +320,6 @@ class FeederEngine:
         raise SolveError(
             f"power flow did not converge at load multiplier {self._load_mult:g}"
             + (f" with hub setpoints {setpoints}" if setpoints else "")
-            + f" (after recompiling and ramping; max_iterations={self.max_iterations})"
+            + f" (after recompiling and ramping; max_iterations={self.max_iterations}, "
+            f"max_control_iterations={self.max_control_iterations})"
         )

@@ -54,6 +54,14 @@ def parse_hub_buses(text: str | Sequence[str]) -> tuple[str, ...]:
     return buses
 
 
+def parse_hub_spec(text: str) -> tuple[str, ...]:
+    """A hub list (``890,844``) or a siting request (``auto:N``, kept as one entry)."""
+    from v2gctl.siting import auto_hub_count
+
+    count = auto_hub_count(text)
+    return (f"auto:{count}",) if count is not None else parse_hub_buses(text)
+
+
 def make_hubs(
     buses: Sequence[str],
     valid_buses: Sequence[str],

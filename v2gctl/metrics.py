@@ -2,7 +2,9 @@
 
 The paper's statistics are computed from the *hourly mean* of every node's per-unit voltage
 (``Circuit.AllBusMagPu()``, the 69 kV source bus included): over the day, their Mean, Min and
-Max, and the number of violation hours, whose hourly mean is below 0.95 pu.
+Max, and the number of violation hours, whose hourly mean is below 0.95 pu. On mixed-voltage
+feeders every figure can instead be taken over the primary nodes alone
+(:func:`metric_node_indices`).
 """
 
 from __future__ import annotations
@@ -11,12 +13,36 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from v2gctl.errors import ConfigError
+
 V_MIN = 0.95
 V_MAX = 1.05
 #: Below this node voltage (pu) OpenDSS models every load as a constant impedance (its
 #: ``vlowpu``): the power flow still converges, at λ=20 too, but on a point a real feeder
 #: would never reach (it would have tripped). Such hours are counted and warned about.
 COLLAPSE_PU = 0.5
+#: Which nodes the figures are taken over: ``all`` (the paper's) or ``primary``.
+METRIC_NODES = ("all", "primary")
+#: A node whose bus base is at least this line-to-line voltage (kV) is on the primary: on the
+#: IEEE 8500-node feeder the 120/240 V triplex secondaries (most of its 8531 nodes) otherwise
+#: dominate the feeder mean and hold the worst node.
+PRIMARY_KV = 1.0
+
+
+def metric_node_indices(which: str, base_kv_ll: Sequence[float]) -> np.ndarray:
+    """Positions of the nodes the figures are taken over, from each node's base kV (L-L)."""
+    if which not in METRIC_NODES:
+        raise ConfigError(f"metric nodes {which!r} is not one of {', '.join(METRIC_NODES)}")
+    kv = np.asarray(base_kv_ll, dtype=float)
+    if which == "all":
+        return np.arange(kv.size)
+    chosen = np.flatnonzero(kv >= PRIMARY_KV)
+    if not chosen.size:
+        raise ConfigError(
+            f"metric nodes 'primary': no node of this feeder has a base of {PRIMARY_KV:g} kV "
+            "or more; use 'all'"
+        )
+    return chosen
 
 
 def hourly_metrics(voltages: np.ndarray, node_names: Sequence[str]) -> dict[str, np.ndarray]:

@@ -13,7 +13,12 @@ from pathlib import Path
 from v2gctl.errors import ConfigError
 
 DEFAULT_FEEDER = "ieee34"
-_FEEDER_MASTERS = {"ieee34": "ieee34/ieee34Mod1.dss", "ieee34mod2": "ieee34/ieee34Mod2.dss"}
+_FEEDER_MASTERS = {
+    "ieee34": "ieee34/ieee34Mod1.dss",
+    "ieee34mod2": "ieee34/ieee34Mod2.dss",
+    "ieee123": "ieee123/IEEE123Master.dss",
+    "ieee8500": "ieee8500/Master.dss",
+}
 
 
 def shipped_dir(kind: str) -> Path:
@@ -28,7 +33,8 @@ def shipped_names(kind: str, suffix: str) -> list[str]:
 
 
 def resolve_feeder(name_or_path: str | Path | None) -> Path:
-    """A shipped feeder name (``ieee34``, ``ieee34mod2``) or a path to an OpenDSS master file."""
+    """A shipped feeder name (``ieee34``, ``ieee34mod2``, ``ieee123``, ``ieee8500``) or a path
+    to an OpenDSS master file."""
     if name_or_path is None:
         name_or_path = DEFAULT_FEEDER
     key = str(name_or_path)

@@ -14,7 +14,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable, Iterator, Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -24,10 +24,11 @@ from v2gctl.controllers.base import Controller, ControllerContext, Observation
 from v2gctl.engine import FeederEngine, HubModel
 from v2gctl.errors import ConfigError, SolveError
 from v2gctl.hubs import DEFAULT_P_MAX_KW, DEFAULT_Q_MAX_KVAR, Hub, connect_hubs
-from v2gctl.metrics import day_summary, hourly_metrics
+from v2gctl.metrics import day_summary, hourly_metrics, metric_node_indices
 from v2gctl.multiday import MAX_DAYS
 from v2gctl.profiles import DayProfile, load_profile
 from v2gctl.resources import resolve_feeder
+from v2gctl.siting import Siting, auto_hub_count, site_hubs
 from v2gctl.supply import HubSupply, make_supply
 
 #: Closed-loop iteration limit per hour (a safety net; convergence is by tolerance).
@@ -51,6 +52,10 @@ class Scenario:
     fleet: str = "default"
     seed: int = 0
     load_scale: float = 1.0
+    #: Nodes the summary's figures are taken over: ``all`` (the paper's) or ``primary``.
+    metric_nodes: str = "all"
+    #: How the hubs were chosen: ``""`` (listed by the user) or ``auto:N`` (see siting).
+    hub_siting: str = ""
 
     def as_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -94,14 +99,18 @@ class DaySimulator:
 
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
+        #: How ``auto:N`` hubs were chosen (``None`` for hubs the scenario lists).
+        self.siting: Siting | None = None
         self.feeder_path = resolve_feeder(scenario.feeder)
-        profile = load_profile(scenario.profile)
-        if scenario.load_scale != 1.0:
-            if not 0 < scenario.load_scale <= 10:
-                raise ConfigError(f"load scale {scenario.load_scale} must be in (0, 10]")
-            profile = profile.scaled(scenario.load_scale)
-        self.profile: DayProfile = profile
+        self.profile: DayProfile = day_profile(scenario)
+        profile = self.profile
+        if auto_hub_count(scenario.hubs) is not None:
+            scenario, self.siting = site_scenario_hubs(scenario, profile)
+            self.scenario = scenario
         self.engine = FeederEngine(self.feeder_path, regulators=scenario.regulators)
+        self._metric_nodes = metric_node_indices(
+            scenario.metric_nodes, self.engine.node_base_kv_ll()
+        )
         self.hubs: tuple[Hub, ...] = connect_hubs(
             self.engine,
             scenario.hubs,
@@ -328,9 +337,12 @@ class DaySimulator:
             columns.setdefault(key, values.reshape(-1))
         columns["inner_iterations"] = _per_row(iterations, n_hubs)
         columns["inner_converged"] = _per_row(settled, n_hubs)
-        for key, values in hourly_metrics(volts, node_names).items():
+        chosen = self._metric_nodes
+        metric_v, metric_names = volts[:, chosen], [node_names[i] for i in chosen]
+        for key, values in hourly_metrics(metric_v, metric_names).items():
             columns[key] = _per_row(values, n_hubs)
-        summary = day_summary(volts, node_names)
+        summary = day_summary(metric_v, metric_names)
+        summary["metric_nodes"] = self.scenario.metric_nodes
         summary.update(self.supply.summary())
         grid_p = per_hub["p_grid_kw"]
         # np.maximum(x, 0.0) is np.clip(x, 0, None) (-0.0 -> 0.0 included), but cheaper.
@@ -353,6 +365,42 @@ _COLUMN_ORDER = (
     "q_grid_kvar",
     "hub_voltage_pu",
 )
+
+
+def day_profile(scenario: Scenario) -> DayProfile:
+    """The scenario's profile, its load multipliers times its (checked) load scale."""
+    profile = load_profile(scenario.profile)
+    if scenario.load_scale == 1.0:
+        return profile
+    if not 0 < scenario.load_scale <= 10:
+        raise ConfigError(f"load scale {scenario.load_scale} must be in (0, 10]")
+    return profile.scaled(scenario.load_scale)
+
+
+def site_scenario_hubs(
+    scenario: Scenario, profile: DayProfile | None = None
+) -> tuple[Scenario, Siting | None]:
+    """``scenario`` with its ``auto:N`` hubs sited (see :mod:`v2gctl.siting`), and the siting.
+
+    A scenario that lists its hubs comes back as it is, with ``None``. ``profile`` is the
+    scenario's (scaled) day, read from the scenario when not given.
+    """
+    count = auto_hub_count(scenario.hubs)
+    if count is None:
+        return scenario, None
+    if profile is None:
+        profile = day_profile(scenario)
+    siting = site_hubs(
+        resolve_feeder(scenario.feeder),
+        count,
+        peak_load_multiplier=float(np.max(profile.load_multiplier)),
+        p_max_kw=scenario.p_max_kw,
+        q_max_kvar=scenario.q_max_kvar,
+        vminpu=scenario.hub_vminpu,
+        metric_nodes=scenario.metric_nodes,
+    )
+    # The day's records name the buses chosen, and how (auto:N).
+    return replace(scenario, hubs=siting.buses, hub_siting=f"auto:{count}"), siting
 
 
 def _per_row(values: np.ndarray, n_hubs: int) -> np.ndarray:

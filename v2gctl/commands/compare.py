@@ -12,6 +12,7 @@ from v2gctl.cli_options import (
     build_scenario,
     collapse_message,
     common_options,
+    day_options,
     scenario_options,
     warn_if_collapsed,
 )
@@ -30,6 +31,7 @@ def _scenario_options_but_ev(func: Callable[..., Any]) -> Callable[..., Any]:
 
 @click.command()
 @_scenario_options_but_ev
+@day_options
 @click.option(
     "--controllers",
     metavar="A,B",
@@ -68,7 +70,11 @@ def compare(
     from v2gctl.outputs import DEFAULT_ROOT, prepare_output_dir, slug
 
     kw["ev_constraints"] = False
-    scenario = build_scenario(kw)
+    from v2gctl.simulation import site_scenario_hubs
+
+    scenario, siting = site_scenario_hubs(build_scenario(kw))
+    if siting is not None:
+        click.echo(f"v2gctl: {siting.describe()}", err=True)
     names = parse_controllers(controllers)
     load_fleet(scenario.fleet)  # a bad fleet file is a config error, not a failed row each
     default = DEFAULT_ROOT / "compare" / slug(scenario.profile.split("/")[-1], *scenario.hubs)

@@ -11,6 +11,7 @@ from v2gctl.cli_options import (
     build_scenario,
     collapse_message,
     common_options,
+    day_options,
     parse_options,
     scenario_options,
     warn_if_collapsed,
@@ -20,6 +21,7 @@ from v2gctl.multiday import MAX_DAYS
 
 @click.command()
 @scenario_options
+@day_options
 @click.option(
     "--controller",
     default="none",
@@ -62,6 +64,8 @@ def simulate(
     scenario = build_scenario(kw)
     options = parse_options(controller_options)
     sim = DaySimulator(scenario)
+    if sim.siting is not None:
+        click.echo(f"v2gctl: {sim.siting.describe()}", err=True)
     ctrl = sim.make_controller(controller, options)
     default = (
         DEFAULT_ROOT

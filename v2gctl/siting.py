@@ -1,0 +1,155 @@
+"""Hub siting (``--hubs auto:N``): where N hubs raise the feeder's low voltages the most.
+
+The method, deterministic (no random draw; ties go to the bus listed first by OpenDSS):
+
+1. Candidates are the feeder's three-phase buses on the primary (base >= 1 kV line-to-line).
+2. At the day's peak load multiplier, hubs idle and regulator taps held, the engine solves
+   once, then once per candidate with a hub there at its full rating (P and Q into the grid):
+   the change of every node's voltage is that candidate's *sensitivity* column.
+3. Greedy: the sensitivities of the chosen hubs are superposed (a linear estimate), and each
+   round adds the candidate that most reduces the *shortfall* of the figures' nodes, the sum of
+   ``max(0, 1 - v)`` over the nodes the summary is taken over.
+4. A candidate is skipped when it lies within :data:`MIN_ELECTRICAL_DISTANCE` of a chosen hub.
+   The distance of buses a and b is ``1 - sqrt(dv_a[b] * dv_b[a] / (dv_a[a] * dv_b[b]))``
+   (``dv_x[y]``: voltage change at y for a hub at x): 0 where the two share all their path to
+   the source, 1 where they share none, so hubs do not crowd one lateral. If the rule leaves
+   fewer than N candidates it is halved until N fit.
+
+Costs one solve per candidate (IEEE 123: 71 candidates; IEEE 8500: several hundred).
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from v2gctl.errors import ConfigError
+
+if TYPE_CHECKING:
+    from v2gctl.engine import FeederEngine
+
+AUTO_PREFIX = "auto:"
+_AUTO = re.compile(r"^auto:(\d+)$")
+#: Electrical distance (0..1) a new hub keeps from every chosen one, where the feeder allows.
+MIN_ELECTRICAL_DISTANCE = 0.2
+#: Voltage (pu) below which a node's shortfall counts: raising a node past nominal earns nothing.
+SHORTFALL_REFERENCE_PU = 1.0
+
+
+def auto_hub_count(hubs: str | Sequence[str]) -> int | None:
+    """N of an ``auto:N`` hub specification (a string or a one-entry tuple), else ``None``."""
+    text = hubs if isinstance(hubs, str) else (hubs[0] if len(hubs) == 1 else "")
+    match = _AUTO.match(text.strip().lower())
+    if not match:
+        if text.strip().lower().startswith(AUTO_PREFIX):
+            raise ConfigError(f"hub siting {text!r} is not auto:N with N a whole number >= 1")
+        return None
+    count = int(match.group(1))
+    if count < 1:
+        raise ConfigError(f"hub siting {text!r}: N must be at least 1")
+    return count
+
+
+@dataclass(frozen=True)
+class Siting:
+    """The outcome of :func:`site_hubs`: the buses, in the order chosen, and how they were found."""
+
+    buses: tuple[str, ...]
+    candidates: int
+    min_distance: float
+    peak_load_multiplier: float
+
+    def describe(self) -> str:
+        """One line for the user: the buses, and what they were chosen from."""
+        return (
+            f"hubs auto:{len(self.buses)} sited at {','.join(self.buses)} (of {self.candidates} "
+            f"three-phase primary buses, at the peak load multiplier "
+            f"{self.peak_load_multiplier:g}, min. electrical distance {self.min_distance:g})"
+        )
+
+
+def site_hubs(
+    feeder: str | Path,
+    count: int,
+    *,
+    peak_load_multiplier: float,
+    p_max_kw: float,
+    q_max_kvar: float,
+    vminpu: float,
+    metric_nodes: str = "all",
+) -> Siting:
+    """Choose ``count`` hub buses on ``feeder`` by the greedy method of this module."""
+    from v2gctl.engine import FeederEngine, HubModel
+    from v2gctl.metrics import PRIMARY_KV, metric_node_indices
+
+    engine = FeederEngine(feeder, regulators=False)
+    kv = engine.node_base_kv_ll()
+    nodes = metric_node_indices(metric_nodes, kv)
+    candidates = [b for b in engine.three_phase_buses() if engine.bus_kv_ll(b) >= PRIMARY_KV]
+    if count > len(candidates):
+        raise ConfigError(
+            f"hubs auto:{count} asks for more hubs than the {len(candidates)} three-phase "
+            f"primary buses of {Path(feeder).name}; use auto:1 to auto:{len(candidates)}"
+        )
+    engine.add_hubs(candidates, HubModel(vminpu=vminpu))
+    engine.set_load_multiplier(peak_load_multiplier)
+    base, sens = _sensitivities(engine, p_max_kw, q_max_kvar)
+    bus_rows = np.array([_bus_mean_row(engine, b) for b in candidates])  # candidates x nodes
+    own = np.einsum("ij,ij->i", bus_rows, sens)  # dv_a[a]: each hub's effect on its own bus
+    mutual = bus_rows @ sens.T  # [b, a] = dv_a[b]
+    closeness = mutual * mutual.T / np.maximum(np.outer(own, own), 1e-12)
+    distance = 1.0 - np.sqrt(np.clip(closeness, 0.0, 1.0))
+    min_distance = MIN_ELECTRICAL_DISTANCE
+    while True:
+        chosen = _greedy(base[nodes], sens[:, nodes], distance, count, min_distance)
+        if len(chosen) == count:
+            break
+        min_distance /= 2
+    return Siting(
+        tuple(candidates[i] for i in chosen), len(candidates), min_distance, peak_load_multiplier
+    )
+
+
+def _sensitivities(engine: FeederEngine, p_kw: float, q_kvar: float) -> tuple[np.ndarray, ...]:
+    """The idle voltages, and each node's change for a full-rating hub at each candidate (rows)."""
+    n = len(engine.hub_buses)
+    zeros = np.zeros(n)
+    engine.set_hub_setpoints(zeros, zeros)
+    base = engine.solve()
+    sens = np.empty((n, base.size))
+    for i in range(n):
+        p, q = zeros.copy(), zeros.copy()
+        p[i], q[i] = p_kw, q_kvar
+        engine.set_hub_setpoints(p, q)
+        sens[i] = engine.solve() - base
+    return base, sens
+
+
+def _bus_mean_row(engine: FeederEngine, bus: str) -> np.ndarray:
+    row = np.zeros(len(engine.node_names))
+    idx = engine.node_indices(bus)
+    row[idx] = 1.0 / len(idx)
+    return row
+
+
+def _greedy(
+    base: np.ndarray, sens: np.ndarray, distance: np.ndarray, count: int, min_distance: float
+) -> list[int]:
+    """Indices of up to ``count`` candidates, each the best shortfall reduction left."""
+    chosen: list[int] = []
+    allowed = np.ones(len(sens), dtype=bool)
+    v = base.copy()
+    while len(chosen) < count and allowed.any():
+        shortfall = np.maximum(SHORTFALL_REFERENCE_PU - (v + sens), 0.0).sum(axis=1)
+        shortfall[~allowed] = np.inf
+        best = int(np.argmin(shortfall))  # argmin takes the first of equal values
+        chosen.append(best)
+        v = v + sens[best]
+        allowed &= distance[best] >= min_distance
+        allowed[best] = False
+    return chosen

@@ -23,10 +23,11 @@ from v2gctl.errors import ConfigError, SolveError
 #: feeder's regulators need 18 to 30 from a flat start; a generous limit costs nothing on feeders
 #: that settle sooner (the loop stops when no control acts).
 MAX_CONTROL_ITERATIONS = 100
-#: Tap steps a regulator may move per control iteration (each RegControl's ``maxtapchange``;
-#: OpenDSS's default 16 jumps to the end of the range at once). One step per iteration, as the
-#: IEEE 123 source's own run script sets, makes the regulator loop converge monotonically.
-MAX_TAP_CHANGE = 1
+#: Tap steps a regulator may move per control iteration (each RegControl's ``maxtapchange``):
+#: ``None`` keeps the feeder's own (OpenDSS's default 16), which converges on IEEE 34, 123 and
+#: 8500 with :data:`MAX_CONTROL_ITERATIONS` and keeps every published figure; 1, as the IEEE
+#: 123 source's own run script sets, moves taps one step per iteration (same convergence here).
+MAX_TAP_CHANGE: int | None = None
 
 #: Steps of the setpoint ramp used to recover a diverged solve (fractions of the target).
 RECOVERY_RAMP = (0.1, 0.25, 0.5, 0.75, 1.0)

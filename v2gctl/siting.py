@@ -51,7 +51,7 @@ def auto_hub_count(hubs: str | Sequence[str]) -> int | None:
         return None
     count = int(match.group(1))
     if count < 1:
-        raise ConfigError(f"hub siting {text!r}: N must be at least 1")
+        raise ConfigError(f"hub siting {text!r}: auto:N needs N >= 1")
     return count
 
 
@@ -85,17 +85,11 @@ def site_hubs(
 ) -> Siting:
     """Choose ``count`` hub buses on ``feeder`` by the greedy method of this module."""
     from v2gctl.engine import FeederEngine, HubModel
-    from v2gctl.metrics import PRIMARY_KV, metric_node_indices
+    from v2gctl.metrics import metric_node_indices
 
     engine = FeederEngine(feeder, regulators=False)
-    kv = engine.node_base_kv_ll()
-    nodes = metric_node_indices(metric_nodes, kv)
-    candidates = [b for b in engine.three_phase_buses() if engine.bus_kv_ll(b) >= PRIMARY_KV]
-    if count > len(candidates):
-        raise ConfigError(
-            f"hubs auto:{count} asks for more hubs than the {len(candidates)} three-phase "
-            f"primary buses of {Path(feeder).name}; use auto:1 to auto:{len(candidates)}"
-        )
+    nodes = metric_node_indices(metric_nodes, engine.node_base_kv_ll())
+    candidates = _checked_candidates(engine, count)
     engine.add_hubs(candidates, HubModel(vminpu=vminpu))
     engine.set_load_multiplier(peak_load_multiplier)
     base, sens = _sensitivities(engine, p_max_kw, q_max_kvar)
@@ -113,6 +107,38 @@ def site_hubs(
     return Siting(
         tuple(candidates[i] for i in chosen), len(candidates), min_distance, peak_load_multiplier
     )
+
+
+def candidate_buses(engine: FeederEngine) -> list[str]:
+    """Where a hub may be sited: the three-phase buses on the primary (base >= 1 kV)."""
+    from v2gctl.metrics import PRIMARY_KV
+
+    return [b for b in engine.three_phase_buses() if engine.bus_kv_ll(b) >= PRIMARY_KV]
+
+
+def _checked_candidates(engine: FeederEngine, count: int) -> list[str]:
+    candidates = candidate_buses(engine)
+    if count > len(candidates):
+        raise ConfigError(
+            f"hubs auto:{count} asks for more hubs than the {len(candidates)} three-phase "
+            f"primary buses of {engine.master.name}; use auto:1 to auto:{len(candidates)}"
+        )
+    return candidates
+
+
+def random_placements(
+    feeder: str | Path, count: int, draws: int, seed: int = 0
+) -> list[tuple[str, ...]]:
+    """``draws`` placements of ``count`` hubs drawn uniformly from the same candidates, the
+    yardstick :func:`site_hubs` is measured against (``numpy.random.default_rng(seed)``)."""
+    from v2gctl.engine import FeederEngine
+
+    candidates = _checked_candidates(FeederEngine(feeder, regulators=False), count)
+    rng = np.random.default_rng(seed)
+    return [
+        tuple(candidates[i] for i in rng.choice(len(candidates), count, replace=False))
+        for _ in range(draws)
+    ]
 
 
 def _sensitivities(engine: FeederEngine, p_kw: float, q_kvar: float) -> tuple[np.ndarray, ...]:

@@ -70,9 +70,11 @@ def compare(
     from v2gctl.outputs import DEFAULT_ROOT, prepare_output_dir, slug
 
     kw["ev_constraints"] = False
-    from v2gctl.simulation import site_scenario_hubs
+    from v2gctl.simulation import day_profile, site_scenario_hubs
 
-    scenario, siting = site_scenario_hubs(build_scenario(kw))
+    scenario = build_scenario(kw)
+    profile = day_profile(scenario)  # a bad profile or load scale fails before any run
+    scenario, siting = site_scenario_hubs(scenario, profile)
     if siting is not None:
         click.echo(f"v2gctl: {siting.describe()}", err=True)
     names = parse_controllers(controllers)

@@ -49,7 +49,8 @@ def main() -> None:
         rand = [day(Scenario(**{**base.as_dict(), "hubs": p}), args.controller) for p in placements]
         print(
             f"{args.feeder} {profile} x{args.load_scale:g}, {args.controller}, "
-            f"EV {'on' if args.ev_constraints else 'off'}: auto:{args.count} = {','.join(sited['buses'])}"
+            f"EV {'on' if args.ev_constraints else 'off'}: "
+            f"auto:{args.count} = {','.join(sited['buses'])}"
         )
         for key in ("violation_hours", "mean", "min", "node_min_pu"):
             values = [r[key] for r in rand]

@@ -33,6 +33,11 @@ MAX_TAP_CHANGE: int | None = None
 RECOVERY_RAMP = (0.1, 0.25, 0.5, 0.75, 1.0)
 
 
+def _names(names: Sequence[str] | None) -> list[str]:
+    """OpenDSS's element names, without its placeholder ``none`` for an empty list."""
+    return [n for n in names or [] if n and n.lower() != "none"]
+
+
 @dataclass(frozen=True)
 class HubModel:
     """How OpenDSS models a hub's generator.
@@ -61,8 +66,9 @@ class FeederEngine:
 
     Args:
         master: path to the OpenDSS master file.
-        regulators: keep the RegControls active; the paper's setup (default) holds every tap
-            at neutral with ``controlmode=static`` and each RegControl disabled.
+        regulators: keep the RegControls (and CapControls) active; the paper's setup
+            (default) holds every tap at neutral with ``controlmode=static`` and each
+            RegControl disabled, and each CapControl too (capacitors stay in service).
         max_iterations: power-flow iteration limit (OpenDSS's default of 15 is too low at
             high load multipliers).
         tolerance: power-flow convergence tolerance in pu. OpenDSS's default 1e-4 leaves
@@ -118,11 +124,15 @@ class FeederEngine:
         self._command(f'compile "{self.master}"', what=f"compile {self.master}")
         if self._dss.Circuit.NumNodes() == 0:
             raise ConfigError(f"feeder {self.master} compiled to an empty circuit")
-        names = self._dss.RegControls.AllNames() or []
-        regcontrols = [n for n in names if n and n.lower() != "none"]
+        regcontrols = _names(self._dss.RegControls.AllNames())
         if not self.regulators:
+            # Capacitor controls are held too (capacitors stay as compiled, in service): on the
+            # IEEE 8500 feeder their kvar-triggered switching otherwise oscillates against the
+            # hubs' reactive power and the control loop never settles.
             for name in regcontrols:
                 self._command(f"RegControl.{name}.enabled=no")
+            for name in _names(self._dss.CapControls.AllNames()):
+                self._command(f"CapControl.{name}.enabled=no")
             self._command("set controlmode=static")
         elif self.max_tap_change is not None:
             for name in regcontrols:

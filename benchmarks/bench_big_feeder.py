@@ -1,0 +1,148 @@
+"""A day on the IEEE 8500-node feeder against its bare floor, and the process's memory.
+
+Run: ``python benchmarks/bench_big_feeder.py [--repeats 5] [--hubs auto:20] [--write]``.
+One process, interleaved repeats of:
+
+* the floor: a fresh OpenDSS context compiles the feeder with the same hub generators, then
+  each hour sets λ, idles the hubs, solves and reads every node voltage, and in the V2G hours
+  sets the setpoints v2gctl dispatched, solves and reads again (48 solves at most);
+* v2gctl: ``DaySimulator`` built from the scenario (compile included) and ``run`` with the
+  open-loop droop (one action per hour), no EV limits, the aggressive day at load scale 0.4,
+  and with ``--write`` also ``write_day`` into a temporary folder.
+
+Prints each repeat's times, the median ratio (target <= 1.3x), the peak RSS (target <= 400 MB)
+and the RSS after each repeat (target: no growth). The hubs are sited once before timing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import resource
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import opendssdirect
+
+from v2gctl.hubs import parse_hub_spec
+from v2gctl.resources import resolve_feeder
+from v2gctl.simulation import DaySimulator, Scenario, site_scenario_hubs
+
+
+def rss_mb() -> float:
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def floor_day(master: Path, buses, lam, active, p_set, q_set) -> None:
+    """Compile plus the day's direct-API solves and reads, nothing else."""
+    dss = opendssdirect.NewContext()
+    dss.Basic.AllowChangeDir(False)
+    dss.Text.Command(f'compile "{master}"')
+    for name in dss.RegControls.AllNames():
+        dss.Text.Command(f"RegControl.{name}.enabled=no")
+    for name in dss.CapControls.AllNames():
+        dss.Text.Command(f"CapControl.{name}.enabled=no")
+    dss.Text.Command("set controlmode=static")
+    dss.Text.Command("set maxcontroliter=100")
+    dss.Solution.MaxIterations(100)
+    dss.Solution.Convergence(1e-6)
+    for bus in buses:
+        dss.Circuit.SetActiveBus(bus)
+        kv = dss.Bus.kVBase() * 3**0.5
+        dss.Text.Command(f"New Generator.g{bus} bus1={bus} phases=3 kV={kv} kW=0 kvar=0 model=1")
+    gens = dss.Generators
+    n = len(buses)
+    for hour, x in enumerate(lam):
+        dss.Solution.LoadMult(float(x))
+        for i in range(1, n + 1):
+            gens.Idx(i)
+            gens.kW(0.0)
+            gens.kvar(0.0)
+        dss.Solution.Solve()
+        np.asarray(dss.Circuit.AllBusMagPu())
+        if active[hour] and (p_set[hour].any() or q_set[hour].any()):
+            for i in range(n):
+                gens.Idx(i + 1)
+                gens.kW(float(p_set[hour, i]))
+                gens.kvar(float(q_set[hour, i]))
+            dss.Solution.Solve()
+            np.asarray(dss.Circuit.AllBusMagPu())
+
+
+def v2gctl_day(scenario: Scenario, write: bool) -> None:
+    sim = DaySimulator(scenario)
+    result = sim.run(sim.make_controller("droop", {"loop": "open"}), name="droop")
+    if write:
+        from v2gctl.run_files import write_day
+
+        with tempfile.TemporaryDirectory() as folder:
+            write_day(result, Path(folder))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--hubs", default="auto:20")
+    parser.add_argument("--profile", default="aggressive")
+    parser.add_argument("--load-scale", type=float, default=0.4)
+    parser.add_argument("--write", action="store_true", help="also write the day's files")
+    args = parser.parse_args()
+    scenario = Scenario(
+        feeder="ieee8500",
+        profile=args.profile,
+        hubs=parse_hub_spec(args.hubs),
+        ev_constraints=False,
+        load_scale=args.load_scale,
+    )
+    scenario, _ = site_scenario_hubs(scenario)
+    sim = DaySimulator(scenario)
+    result = sim.run(sim.make_controller("droop", {"loop": "open"}), name="droop")
+    n = len(scenario.hubs)
+    p_set = result.columns["p_set_kw"].reshape(-1, n)
+    q_set = result.columns["q_set_kvar"].reshape(-1, n)
+    lam = sim.profile.load_multiplier
+    active = np.asarray(sim.profile.v2g_active, dtype=bool)
+    solves = 24 + int(sum(active[h] and (p_set[h].any() or q_set[h].any()) for h in range(24)))
+    del sim, result
+    gc.collect()
+    master = resolve_feeder("ieee8500")
+    print(f"ieee8500, {n} hubs {','.join(scenario.hubs)}")
+    print(f"{args.profile} x{args.load_scale:g}, droop loop=open, no EV; floor: {solves} solves")
+    ratios, rss, own_growth = [], [], []
+    for k in range(args.repeats):
+        t0 = time.perf_counter()
+        floor_day(master, scenario.hubs, lam, active, p_set, q_set)
+        floor = time.perf_counter() - t0
+        gc.collect()
+        before = rss_mb()
+        t0 = time.perf_counter()
+        v2gctl_day(scenario, args.write)
+        day = time.perf_counter() - t0
+        gc.collect()
+        rss.append(rss_mb())
+        own_growth.append(rss[-1] - before)
+        ratios.append(day / floor)
+        print(
+            f"repeat {k}: floor {floor:.3f} s, v2gctl {day:.3f} s, "
+            f"ratio {ratios[-1]:.2f}x, RSS {rss[-1]:.0f} MB"
+        )
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(
+        f"median ratio {statistics.median(ratios):.2f}x (range {min(ratios):.2f} to "
+        f"{max(ratios):.2f}; target <= 1.3x)"
+    )
+    print(
+        f"peak RSS {peak:.0f} MB (target <= 400 MB); RSS growth over the repeats "
+        f"{rss[-1] - rss[0]:+.0f} MB, of which during v2gctl's days {sum(own_growth[1:]):+.0f} MB "
+        "(target: none; the rest is the floor's own contexts)"
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -60,7 +60,16 @@ class Scenario:
     def as_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["hubs"] = list(self.hubs)
+        # Fields added after v0.1 appear only when set, so that a sweep's task ids (hashes of
+        # this dict) and its resumed folders stay what they were.
+        for key, default in _LATER_FIELDS.items():
+            if d[key] == default:
+                del d[key]
         return d
+
+
+#: Scenario fields added after v0.1, with the value at which :meth:`Scenario.as_dict` omits them.
+_LATER_FIELDS = {"metric_nodes": "all", "hub_siting": ""}
 
 
 @dataclass

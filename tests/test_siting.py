@@ -91,3 +91,16 @@ def test_auto_8_beats_the_median_of_20_random_placements_with_droop():
 
     random_hours = [hours(p) for p in random_placements(resolve_feeder("ieee123"), 8, 20)]
     assert hours(("auto:8",)) < statistics.median(random_hours)
+
+
+def test_siting_solve_failure_is_one_short_error(ieee34_master, monkeypatch):
+    from v2gctl.errors import SolveError
+
+    def diverge(self):
+        raise SolveError("power flow did not converge at load multiplier 1.5 with hub setpoints …")
+
+    monkeypatch.setattr(FeederEngine, "solve", diverge)
+    with pytest.raises(
+        SolveError, match=r"^hub siting: .* peak load multiplier 1\.5 with the hubs"
+    ):
+        site_hubs(ieee34_master, 2, **SITE)

@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from v2gctl.errors import ConfigError
+from v2gctl.errors import ConfigError, SolveError
 
 if TYPE_CHECKING:
     from v2gctl.engine import FeederEngine
@@ -146,14 +146,25 @@ def _sensitivities(engine: FeederEngine, p_kw: float, q_kvar: float) -> tuple[np
     n = len(engine.hub_buses)
     zeros = np.zeros(n)
     engine.set_hub_setpoints(zeros, zeros)
-    base = engine.solve()
+    base = _solved(engine, "with the hubs idle")
     sens = np.empty((n, base.size))
     for i in range(n):
         p, q = zeros.copy(), zeros.copy()
         p[i], q[i] = p_kw, q_kvar
         engine.set_hub_setpoints(p, q)
-        sens[i] = engine.solve() - base
+        sens[i] = _solved(engine, f"with a hub at {engine.hub_buses[i]}") - base
     return base, sens
+
+
+def _solved(engine: FeederEngine, what: str) -> np.ndarray:
+    """A solve, or a short SolveError (the engine's would list every candidate's setpoint)."""
+    try:
+        return engine.solve()
+    except SolveError:
+        raise SolveError(
+            f"hub siting: the power flow did not converge at the day's peak load multiplier "
+            f"{engine.load_multiplier:g} {what}; try a smaller --load-scale"
+        ) from None
 
 
 def _bus_mean_row(engine: FeederEngine, bus: str) -> np.ndarray:

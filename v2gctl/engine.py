@@ -112,6 +112,7 @@ class FeederEngine:
         self._build()
         self.node_names: tuple[str, ...] = tuple(self._dss.Circuit.AllNodeNames())
         self.bus_names: tuple[str, ...] = tuple(self._dss.Circuit.AllBusNames())
+        self._bus_set = frozenset(self.bus_names)  # IEEE 8500: 4876 buses, looked up per bus
         self._node_index = {name: i for i, name in enumerate(self.node_names)}
 
     # -- construction -------------------------------------------------------------------------
@@ -167,7 +168,7 @@ class FeederEngine:
     # -- circuit facts ------------------------------------------------------------------------
     def bus_nodes(self, bus: str) -> tuple[int, ...]:
         """Phase numbers present at a bus (e.g. ``(1, 2, 3)``)."""
-        if self._dss.Circuit.SetActiveBus(bus) < 0 or bus.lower() not in self.bus_names:
+        if self._dss.Circuit.SetActiveBus(bus) < 0 or bus.lower() not in self._bus_set:
             raise ConfigError(f"bus {bus!r} is not in feeder {self.master.name}")
         return tuple(int(n) for n in self._dss.Bus.Nodes())
 

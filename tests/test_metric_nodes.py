@@ -69,7 +69,7 @@ def test_cli_records_metric_nodes_and_load_scale(tmp_path):
         (["--load-scale", "0"], "load scale 0.0 must be in (0, 10]"),
         (["--load-scale", "11"], "load scale 11.0 must be in (0, 10]"),
         (["--metric-nodes", "some"], "'some' is not one of 'all', 'primary'"),
-        (["--hubs", "auto:30"], "auto:30 asks for more hubs than the 29"),
+        (["--hubs", "auto:29"], "auto:29 asks for more hubs than the 28"),
         (["--hubs", "auto:two"], "is not auto:N"),
     ],
 )

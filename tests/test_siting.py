@@ -41,21 +41,46 @@ def test_siting_refuses_more_hubs_than_candidates():
         site_hubs(resolve_feeder("ieee123"), 71, **SITE)
 
 
-def test_first_hub_goes_where_one_hub_raises_the_low_voltages_most(ieee34_master):
-    """Greedy's first pick is the single best bus: check it against every candidate's day-peak
-    shortfall, solved for real (not the linear estimate)."""
-    chosen = site_hubs(ieee34_master, 1, **SITE).buses[0]
-    engine = FeederEngine(ieee34_master)
+def _one_hub_effects(master, lam):
+    """Per candidate, solved for real: (shortfall below 1.0 pu, own bus voltage rise)."""
+    engine = FeederEngine(master)
     buses = candidate_buses(engine)
     engine.add_hubs(buses)
-    engine.set_load_multiplier(1.5)
-    shortfall = {}
+    engine.set_load_multiplier(lam)
+    idle = engine.solve()
+    effects = {}
     for i, bus in enumerate(buses):
         p = [500.0 if j == i else 0.0 for j in range(len(buses))]
         q = [400.0 if j == i else 0.0 for j in range(len(buses))]
         engine.set_hub_setpoints(p, q)
-        shortfall[bus] = (1.0 - engine.solve()).clip(min=0).sum()
+        v = engine.solve()
+        own = engine.node_indices(bus)
+        effects[bus] = ((1.0 - v).clip(min=0).sum(), (v[own] - idle[own]).mean())
+    return effects
+
+
+def test_first_hub_goes_where_one_hub_raises_the_low_voltages_most(ieee34_master):
+    """Greedy's first pick is the single best bus: check it against every candidate's day-peak
+    shortfall, solved for real (not the linear estimate)."""
+    chosen = site_hubs(ieee34_master, 1, **SITE).buses[0]
+    shortfall = {bus: s for bus, (s, _) in _one_hub_effects(ieee34_master, 1.5).items()}
     assert shortfall[chosen] == pytest.approx(min(shortfall.values()), rel=1e-3)
+
+
+def test_on_a_light_day_the_weakest_bus_goes_first(ieee34_master):
+    """No node below 1.0 pu (shortfall 0 everywhere): the largest own-bus rise wins the tie."""
+    effects = _one_hub_effects(ieee34_master, 0.05)
+    assert max(s for s, _ in effects.values()) == 0.0
+    chosen = site_hubs(ieee34_master, 1, **{**SITE, "peak_load_multiplier": 0.05}).buses[0]
+    rise = {bus: r for bus, (_, r) in effects.items()}
+    assert rise[chosen] == pytest.approx(max(rise.values()), rel=1e-3)
+
+
+def test_candidates_are_distribution_primary_buses(ieee34_master):
+    engine = FeederEngine(ieee34_master)
+    candidates = candidate_buses(engine)
+    assert "sourcebus" not in candidates and "890" in candidates  # 69 kV out, 4.16 kV in
+    assert all(1.0 <= engine.bus_kv_ll(b) <= 35.0 for b in candidates)
 
 
 def test_scenario_records_the_sited_buses(ieee34_master):

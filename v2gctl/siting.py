@@ -2,13 +2,16 @@
 
 The method, deterministic (no random draw; ties go to the bus listed first by OpenDSS):
 
-1. Candidates are the feeder's three-phase buses on the primary (base >= 1 kV line-to-line).
+1. Candidates are the feeder's three-phase buses on the distribution primary (base 1 to 35 kV
+   line-to-line: no secondary, no sub-transmission or source bus).
 2. At the day's peak load multiplier, hubs idle and regulator taps held, the engine solves
    once, then once per candidate with a hub there at its full rating (P and Q into the grid):
    the change of every node's voltage is that candidate's *sensitivity* column.
 3. Greedy: the sensitivities of the chosen hubs are superposed (a linear estimate), and each
    round adds the candidate that most reduces the *shortfall* of the figures' nodes, the sum of
-   ``max(0, 1 - v)`` over the nodes the summary is taken over.
+   ``max(0, 1 - v)`` over the nodes the summary is taken over. Where that is equal (a light
+   day with no node below 1.0 pu), the candidate whose own bus voltage moves most goes first:
+   the electrically weakest point, where a hub has the most effect.
 4. A candidate is skipped when it lies within :data:`MIN_ELECTRICAL_DISTANCE` of a chosen hub.
    The distance of buses a and b is ``1 - sqrt(dv_a[b] * dv_b[a] / (dv_a[a] * dv_b[b]))``
    (``dv_x[y]``: voltage change at y for a hub at x): 0 where the two share all their path to
@@ -39,6 +42,8 @@ _AUTO = re.compile(r"^auto:(\d+)$")
 MIN_ELECTRICAL_DISTANCE = 0.2
 #: Voltage (pu) below which a node's shortfall counts: raising a node past nominal earns nothing.
 SHORTFALL_REFERENCE_PU = 1.0
+#: Highest bus base (kV, line-to-line) of a candidate: above it is sub-transmission.
+MAX_CANDIDATE_KV = 35.0
 
 
 def auto_hub_count(hubs: str | Sequence[str]) -> int | None:
@@ -100,7 +105,7 @@ def site_hubs(
     distance = 1.0 - np.sqrt(np.clip(closeness, 0.0, 1.0))
     min_distance = MIN_ELECTRICAL_DISTANCE
     while True:
-        chosen = _greedy(base[nodes], sens[:, nodes], distance, count, min_distance)
+        chosen = _greedy(base[nodes], sens[:, nodes], own, distance, count, min_distance)
         if len(chosen) == count:
             break
         min_distance /= 2
@@ -110,10 +115,14 @@ def site_hubs(
 
 
 def candidate_buses(engine: FeederEngine) -> list[str]:
-    """Where a hub may be sited: the three-phase buses on the primary (base >= 1 kV)."""
+    """Where a hub may be sited: the three-phase buses on the distribution primary."""
     from v2gctl.metrics import PRIMARY_KV
 
-    return [b for b in engine.three_phase_buses() if engine.bus_kv_ll(b) >= PRIMARY_KV]
+    return [
+        b
+        for b in engine.three_phase_buses()
+        if PRIMARY_KV <= engine.bus_kv_ll(b) <= MAX_CANDIDATE_KV
+    ]
 
 
 def _checked_candidates(engine: FeederEngine, count: int) -> list[str]:
@@ -121,7 +130,8 @@ def _checked_candidates(engine: FeederEngine, count: int) -> list[str]:
     if count > len(candidates):
         raise ConfigError(
             f"hubs auto:{count} asks for more hubs than the {len(candidates)} three-phase "
-            f"primary buses of {engine.master.name}; use auto:1 to auto:{len(candidates)}"
+            f"primary buses (1 to {MAX_CANDIDATE_KV:g} kV) of {engine.master.name}; use "
+            f"auto:1 to auto:{len(candidates)}"
         )
     return candidates
 
@@ -175,16 +185,23 @@ def _bus_mean_row(engine: FeederEngine, bus: str) -> np.ndarray:
 
 
 def _greedy(
-    base: np.ndarray, sens: np.ndarray, distance: np.ndarray, count: int, min_distance: float
+    base: np.ndarray,
+    sens: np.ndarray,
+    own: np.ndarray,
+    distance: np.ndarray,
+    count: int,
+    min_distance: float,
 ) -> list[int]:
-    """Indices of up to ``count`` candidates, each the best shortfall reduction left."""
+    """Indices of up to ``count`` candidates, each the best shortfall reduction left (ties:
+    the largest own-bus sensitivity ``own``, then the first listed)."""
     chosen: list[int] = []
     allowed = np.ones(len(sens), dtype=bool)
     v = base.copy()
     while len(chosen) < count and allowed.any():
         shortfall = np.maximum(SHORTFALL_REFERENCE_PU - (v + sens), 0.0).sum(axis=1)
         shortfall[~allowed] = np.inf
-        best = int(np.argmin(shortfall))  # argmin takes the first of equal values
+        # lexsort: the last key sorts first and the sort is stable, so the order is total.
+        best = int(np.lexsort((-own, shortfall))[0])
         chosen.append(best)
         v = v + sens[best]
         allowed &= distance[best] >= min_distance

@@ -112,9 +112,8 @@ class DaySimulator:
         self.siting: Siting | None = None
         self.feeder_path = resolve_feeder(scenario.feeder)
         self.profile: DayProfile = day_profile(scenario)
-        profile = self.profile
         if auto_hub_count(scenario.hubs) is not None:
-            scenario, self.siting = site_scenario_hubs(scenario, profile)
+            scenario, self.siting = site_scenario_hubs(scenario, self.profile)
             self.scenario = scenario
         self.engine = FeederEngine(self.feeder_path, regulators=scenario.regulators)
         self._metric_nodes = metric_node_indices(
@@ -346,8 +345,10 @@ class DaySimulator:
             columns.setdefault(key, values.reshape(-1))
         columns["inner_iterations"] = _per_row(iterations, n_hubs)
         columns["inner_converged"] = _per_row(settled, n_hubs)
-        chosen = self._metric_nodes
-        metric_v, metric_names = volts[:, chosen], [node_names[i] for i in chosen]
+        metric_v, metric_names = volts, node_names
+        if self.scenario.metric_nodes != "all":
+            chosen = self._metric_nodes
+            metric_v, metric_names = volts[:, chosen], tuple(node_names[i] for i in chosen)
         for key, values in hourly_metrics(metric_v, metric_names).items():
             columns[key] = _per_row(values, n_hubs)
         summary = day_summary(metric_v, metric_names)

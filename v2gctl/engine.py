@@ -19,8 +19,23 @@ import numpy as np
 
 from v2gctl.errors import ConfigError, SolveError
 
+#: Control iterations per solve (OpenDSS's ``maxcontroliter``, default 10). The IEEE 8500-node
+#: feeder's regulators need 18 to 30 from a flat start; a generous limit costs nothing on feeders
+#: that settle sooner (the loop stops when no control acts).
+MAX_CONTROL_ITERATIONS = 100
+#: Tap steps a regulator may move per control iteration (each RegControl's ``maxtapchange``):
+#: ``None`` keeps the feeder's own (OpenDSS's default 16), which converges on IEEE 34, 123 and
+#: 8500 with :data:`MAX_CONTROL_ITERATIONS` and keeps every published figure; 1, as the IEEE
+#: 123 source's own run script sets, moves taps one step per iteration (same convergence here).
+MAX_TAP_CHANGE: int | None = None
+
 #: Steps of the setpoint ramp used to recover a diverged solve (fractions of the target).
 RECOVERY_RAMP = (0.1, 0.25, 0.5, 0.75, 1.0)
+
+
+def _names(names: Sequence[str] | None) -> list[str]:
+    """OpenDSS's element names, without its placeholder ``none`` for an empty list."""
+    return [n for n in names or [] if n and n.lower() != "none"]
 
 
 @dataclass(frozen=True)
@@ -51,13 +66,18 @@ class FeederEngine:
 
     Args:
         master: path to the OpenDSS master file.
-        regulators: keep the RegControls active; the paper's setup (default) holds every tap
-            at neutral with ``controlmode=static`` and each RegControl disabled.
+        regulators: keep the RegControls (and CapControls) active; the paper's setup
+            (default) holds every tap at neutral with ``controlmode=static`` and each
+            RegControl disabled, and each CapControl too (capacitors stay in service).
         max_iterations: power-flow iteration limit (OpenDSS's default of 15 is too low at
             high load multipliers).
         tolerance: power-flow convergence tolerance in pu. OpenDSS's default 1e-4 leaves
             answers that depend on the starting point by ~1e-5 pu; 1e-6 makes them agree to
             ~1e-7 for a few more iterations.
+        max_control_iterations: control-loop iteration limit per solve (regulators, capacitor
+            controls); see :data:`MAX_CONTROL_ITERATIONS`.
+        max_tap_change: tap steps each active regulator may move per control iteration; see
+            :data:`MAX_TAP_CHANGE` (``None`` keeps each RegControl's own setting).
     """
 
     def __init__(
@@ -67,11 +87,21 @@ class FeederEngine:
         regulators: bool = False,
         max_iterations: int = 100,
         tolerance: float = 1e-6,
+        max_control_iterations: int = MAX_CONTROL_ITERATIONS,
+        max_tap_change: int | None = MAX_TAP_CHANGE,
     ) -> None:
         self.master = Path(master).resolve()
         self.regulators = regulators
         self.max_iterations = max_iterations
         self.tolerance = tolerance
+        if not 1 <= max_control_iterations <= 10_000:
+            raise ConfigError(
+                f"max_control_iterations {max_control_iterations} must be in [1, 10000]"
+            )
+        if max_tap_change is not None and not 1 <= max_tap_change <= 32:
+            raise ConfigError(f"max_tap_change {max_tap_change} must be in [1, 32] or None")
+        self.max_control_iterations = max_control_iterations
+        self.max_tap_change = max_tap_change
         self._hub_buses: tuple[str, ...] = ()
         self._hub_model = HubModel()
         self._load_mult = 1.0
@@ -82,6 +112,7 @@ class FeederEngine:
         self._build()
         self.node_names: tuple[str, ...] = tuple(self._dss.Circuit.AllNodeNames())
         self.bus_names: tuple[str, ...] = tuple(self._dss.Circuit.AllBusNames())
+        self._bus_set = frozenset(self.bus_names)  # IEEE 8500: 4876 buses, looked up per bus
         self._node_index = {name: i for i, name in enumerate(self.node_names)}
 
     # -- construction -------------------------------------------------------------------------
@@ -94,11 +125,20 @@ class FeederEngine:
         self._command(f'compile "{self.master}"', what=f"compile {self.master}")
         if self._dss.Circuit.NumNodes() == 0:
             raise ConfigError(f"feeder {self.master} compiled to an empty circuit")
+        regcontrols = _names(self._dss.RegControls.AllNames())
         if not self.regulators:
-            for name in self._dss.RegControls.AllNames() or []:
-                if name and name.lower() != "none":
-                    self._command(f"RegControl.{name}.enabled=no")
+            # Capacitor controls are held too (capacitors stay as compiled, in service): on the
+            # IEEE 8500 feeder their kvar-triggered switching otherwise oscillates against the
+            # hubs' reactive power and the control loop never settles.
+            for name in regcontrols:
+                self._command(f"RegControl.{name}.enabled=no")
+            for name in _names(self._dss.CapControls.AllNames()):
+                self._command(f"CapControl.{name}.enabled=no")
             self._command("set controlmode=static")
+        elif self.max_tap_change is not None:
+            for name in regcontrols:
+                self._command(f"RegControl.{name}.maxtapchange={self.max_tap_change}")
+        self._command(f"set maxcontroliter={self.max_control_iterations}")
         self._dss.Solution.MaxIterations(self.max_iterations)
         self._dss.Solution.Convergence(self.tolerance)
         model = self._hub_model
@@ -128,7 +168,7 @@ class FeederEngine:
     # -- circuit facts ------------------------------------------------------------------------
     def bus_nodes(self, bus: str) -> tuple[int, ...]:
         """Phase numbers present at a bus (e.g. ``(1, 2, 3)``)."""
-        if self._dss.Circuit.SetActiveBus(bus) < 0 or bus.lower() not in self.bus_names:
+        if self._dss.Circuit.SetActiveBus(bus) < 0 or bus.lower() not in self._bus_set:
             raise ConfigError(f"bus {bus!r} is not in feeder {self.master.name}")
         return tuple(int(n) for n in self._dss.Bus.Nodes())
 
@@ -145,6 +185,14 @@ class FeederEngine:
         return np.array(
             [self._node_index[f"{bus.lower()}.{n}"] for n in self.bus_nodes(bus)], dtype=int
         )
+
+    def node_base_kv_ll(self) -> np.ndarray:
+        """Each node's bus base voltage, line-to-line kV, in :attr:`node_names` order."""
+        bus_kv = {}
+        for bus in self.bus_names:
+            self._dss.Circuit.SetActiveBus(bus)
+            bus_kv[bus] = float(self._dss.Bus.kVBase()) * np.sqrt(3.0)
+        return np.array([bus_kv[n.split(".")[0]] for n in self.node_names])
 
     def three_phase_buses(self) -> tuple[str, ...]:
         """Buses with phases 1, 2 and 3: where a three-phase hub can connect."""
@@ -284,5 +332,6 @@ class FeederEngine:
         raise SolveError(
             f"power flow did not converge at load multiplier {self._load_mult:g}"
             + (f" with hub setpoints {setpoints}" if setpoints else "")
-            + f" (after recompiling and ramping; max_iterations={self.max_iterations})"
+            + f" (after recompiling and ramping; max_iterations={self.max_iterations}, "
+            f"max_control_iterations={self.max_control_iterations})"
         )

@@ -12,6 +12,7 @@ from v2gctl.cli_options import (
     build_scenario,
     collapse_message,
     common_options,
+    day_options,
     output_help,
     scenario_options,
     warn_if_collapsed,
@@ -31,6 +32,7 @@ def _scenario_options_but_ev(func: Callable[..., Any]) -> Callable[..., Any]:
 
 @click.command()
 @_scenario_options_but_ev
+@day_options
 @click.option(
     "--controllers",
     metavar="A,B",
@@ -69,7 +71,13 @@ def compare(
     from v2gctl.outputs import default_folder, staged_output
 
     kw["ev_constraints"] = False
+    from v2gctl.simulation import day_profile, site_scenario_hubs
+
     scenario = build_scenario(kw)
+    profile = day_profile(scenario)  # a bad profile or load scale fails before any run
+    scenario, siting = site_scenario_hubs(scenario, profile)
+    if siting is not None:
+        click.echo(f"v2gctl: {siting.describe()}", err=True)
     names = parse_controllers(controllers)
     load_fleet(scenario.fleet)  # a bad fleet file is a config error, not a failed row each
     default = default_folder(

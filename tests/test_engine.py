@@ -123,3 +123,65 @@ def test_second_feeder_compiles_with_hubs(ieee34mod2_master):
     idle = engine.solve().mean()
     engine.set_hub_setpoints([500.0] * 5, [400.0] * 5)
     assert engine.solve().mean() > idle + 0.05
+
+
+def _solve_at(engine, lam, p, q):
+    engine.set_load_multiplier(lam)
+    engine.set_hub_setpoints([0.0] * len(p), [0.0] * len(p))
+    idle = engine.solve()
+    engine.set_hub_setpoints(p, q)
+    return idle, engine.solve()
+
+
+def test_flat_start_is_bit_identical_to_a_fresh_compile(ieee34_master):
+    """After solves at other λ and setpoints: OpenDSS keeps the system matrix it built at an
+    earlier λ unless told to rebuild it (a plain ``init`` differed by ~4e-7 pu)."""
+    rng = np.random.default_rng(7)
+    used = FeederEngine(ieee34_master)
+    used.add_hubs(["890", "844"])
+    for _ in range(4):
+        lam = float(rng.uniform(0.1, 4.0))
+        p, q = rng.uniform(-300, 300, 2).tolist(), rng.uniform(-300, 300, 2).tolist()
+        _solve_at(used, float(rng.uniform(0.1, 4.0)), [400.0, 100.0], [-300.0, 50.0])
+        used.flat_start()
+        fresh = FeederEngine(ieee34_master)
+        fresh.add_hubs(["890", "844"])
+        for got, want in zip(_solve_at(used, lam, p, q), _solve_at(fresh, lam, p, q), strict=True):
+            assert np.array_equal(got, want)
+
+
+def test_one_context_for_the_engines_life(ieee34_master, monkeypatch):
+    """A context per compile is never freed (RSS grew ~2 MB per env reset): hubs added to a
+    fresh engine need no second compile, and recompiles and recoveries reuse the context."""
+    import opendssdirect
+
+    made = []
+    real = opendssdirect.NewContext
+    monkeypatch.setattr(opendssdirect, "NewContext", lambda: made.append(1) or real())
+    engine = FeederEngine(ieee34_master)
+    context = engine._dss
+    engine.add_hubs(["890"])
+    assert engine.compiles == 1
+    engine.set_load_multiplier(1.5)
+    engine.set_hub_setpoints([500.0], [400.0])
+    engine.solve()
+    engine.set_hub_setpoints([-500.0], [-400.0])
+    engine.solve()  # diverges warm: recovered by a recompile (see above)
+    assert engine.recoveries == 1
+    engine.add_hubs(["890", "844"])  # a new hub set on a solved engine recompiles
+    engine.recompile()
+    assert engine.compiles == 4 and engine._dss is context and len(made) == 1
+    assert len(engine.node_names) == 95 and engine.solve().mean() > 0.85
+
+
+def test_hubs_added_in_place_equal_a_recompiled_engine(ieee34_master):
+    in_place = FeederEngine(ieee34_master)
+    in_place.add_hubs(list(PAPER_FIVE))
+    rebuilt = FeederEngine(ieee34_master)
+    rebuilt.add_hubs(["890"])
+    rebuilt.add_hubs(list(PAPER_FIVE))  # hubs already present: a real recompile
+    assert (in_place.compiles, rebuilt.compiles) == (1, 2)
+    for lam in (1.5, 3.0):
+        got = _solve_at(in_place, lam, [500.0] * 5, [400.0] * 5)
+        want = _solve_at(rebuilt, lam, [500.0] * 5, [400.0] * 5)
+        assert all(np.array_equal(g, w) for g, w in zip(got, want, strict=True))

@@ -111,3 +111,23 @@ def test_fleet_limits_what_the_hubs_deliver():
 def test_bad_options_are_config_errors(kwargs, match):
     with pytest.raises(ConfigError, match=match):
         VoltageRegulationEnv(**kwargs)
+
+
+def test_reset_is_bit_identical_to_a_fresh_environment():
+    """``reset`` starts flat (no recompile): an episode does not depend on earlier ones."""
+
+    def episode(env, seed):
+        obs, _ = env.reset(seed=seed)
+        out, rng = [obs], np.random.default_rng(seed)
+        for _ in range(env.episode_length):
+            obs, reward, *_ = env.step(rng.uniform(-1, 1, env.action_space.shape))
+            out += [obs, np.float32(reward)]
+        return np.concatenate([np.atleast_1d(x) for x in out])
+
+    used = VoltageRegulationEnv(hubs=FIVE, episode_length=8)
+    for seed in (11, 12):
+        episode(used, seed)
+    assert np.array_equal(
+        episode(used, 5), episode(VoltageRegulationEnv(hubs=FIVE, episode_length=8), 5)
+    )
+    assert used.engine.compiles == 1

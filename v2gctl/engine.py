@@ -1,11 +1,13 @@
 """The OpenDSS feeder engine: the only module of v2gctl that imports opendssdirect.
 
-One :class:`FeederEngine` owns one OpenDSS context (``dss.NewContext()``), so several engines
-live side by side in one process and never share state. It compiles the master file once,
-without changing the working directory, adds the V2G hubs as three-phase generators, and in the
-hot path sets the load multiplier and hub setpoints through the direct API, solves, checks
-convergence after every solve, and recovers (recompile, then ramp the setpoints up from zero)
-before it gives up with a :class:`~v2gctl.errors.SolveError`.
+One :class:`FeederEngine` owns one OpenDSS context (``dss.NewContext()``) for its whole life, so
+several engines live side by side in one process and never share state. OpenDSS never frees a
+context, so a recompile (``clear`` + ``compile``) reuses the engine's own: a context per compile
+grew a training run by ~2 MB per episode. The engine compiles the master file once, without
+changing the working directory, adds the V2G hubs as three-phase generators, and in the hot path
+sets the load multiplier and hub setpoints through the direct API, solves, checks convergence
+after every solve, and recovers (recompile, then ramp the setpoints up from zero) before it gives
+up with a :class:`~v2gctl.errors.SolveError`.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -79,18 +82,30 @@ class FeederEngine:
         self._last_v: np.ndarray | None = None
         #: How many solves needed the recovery path (recompile and ramp) and succeeded.
         self.recoveries = 0
+        #: How many times the master file was compiled (once, unless hubs change or a solve
+        #: needed the recovery path).
+        self.compiles = 0
+        self._dss: Any = None
+        #: True from a compile until the first solve: hubs can then be added in place.
+        self._pristine = False
         self._build()
         self.node_names: tuple[str, ...] = tuple(self._dss.Circuit.AllNodeNames())
         self.bus_names: tuple[str, ...] = tuple(self._dss.Circuit.AllBusNames())
+        # A set for membership: three_phase_buses asks once per bus (quadratic on a tuple).
+        self._bus_set = frozenset(self.bus_names)
         self._node_index = {name: i for i, name in enumerate(self.node_names)}
 
     # -- construction -------------------------------------------------------------------------
     def _build(self) -> None:
-        """(Re)compile the circuit into a fresh context and re-create the hubs."""
-        import opendssdirect
+        """(Re)compile the circuit into the engine's context and re-create the hubs."""
+        if self._dss is None:
+            import opendssdirect
 
-        self._dss = opendssdirect.NewContext()
-        self._dss.Basic.AllowChangeDir(False)
+            self._dss = opendssdirect.NewContext()
+            self._dss.Basic.AllowChangeDir(False)
+        else:
+            self._command("clear")
+        self.compiles += 1
         self._command(f'compile "{self.master}"', what=f"compile {self.master}")
         if self._dss.Circuit.NumNodes() == 0:
             raise ConfigError(f"feeder {self.master} compiled to an empty circuit")
@@ -101,6 +116,10 @@ class FeederEngine:
             self._command("set controlmode=static")
         self._dss.Solution.MaxIterations(self.max_iterations)
         self._dss.Solution.Convergence(self.tolerance)
+        self._new_hub_generators()
+
+    def _new_hub_generators(self) -> None:
+        """Create the hubs' generators in the compiled (not yet solved) circuit."""
         model = self._hub_model
         for bus in self._hub_buses:
             kv = self.bus_kv_ll(bus)
@@ -114,6 +133,7 @@ class FeederEngine:
             self._gen_idx[bus] = names.index(self._gen_name(bus).lower()) + 1
         self._dss.Solution.LoadMult(self._load_mult)
         self._last_v = None
+        self._pristine = True
 
     def _command(self, text: str, *, what: str | None = None) -> None:
         try:
@@ -128,7 +148,7 @@ class FeederEngine:
     # -- circuit facts ------------------------------------------------------------------------
     def bus_nodes(self, bus: str) -> tuple[int, ...]:
         """Phase numbers present at a bus (e.g. ``(1, 2, 3)``)."""
-        if self._dss.Circuit.SetActiveBus(bus) < 0 or bus.lower() not in self.bus_names:
+        if self._dss.Circuit.SetActiveBus(bus) < 0 or bus.lower() not in self._bus_set:
             raise ConfigError(f"bus {bus!r} is not in feeder {self.master.name}")
         return tuple(int(n) for n in self._dss.Bus.Nodes())
 
@@ -152,30 +172,48 @@ class FeederEngine:
 
     # -- hubs ---------------------------------------------------------------------------------
     def add_hubs(self, buses: Sequence[str], model: HubModel | None = None) -> None:
-        """Add one three-phase constant-PQ generator per bus (idle until given setpoints)."""
+        """Add one three-phase constant-PQ generator per bus (idle until given setpoints).
+
+        On a freshly compiled engine without hubs (the usual case) the generators are added in
+        place: the same commands as a compile with hubs, so no second compile. Otherwise the
+        circuit is recompiled with the new hub set.
+        """
+        fresh = self._pristine and not self._hub_buses
         self._hub_buses = tuple(b.lower() for b in buses)
         self._hub_model = model or HubModel()
         self._setpoints = np.zeros((len(self._hub_buses), 2))
-        self._build()
+        if fresh:
+            self._new_hub_generators()
+        else:
+            self._build()
 
     def recompile(self) -> None:
-        """Start afresh (hubs idle): later solves no longer depend on earlier ones' states.
+        """Compile afresh into the same context (hubs idle), e.g. after the master file changed.
 
-        OpenDSS warm-starts each solve from the last solution, so results differ in the last
-        bits with the history; a reinforcement-learning episode recompiles at reset so that the
-        same seed gives bit-identical episodes.
+        To make the next solve independent of earlier ones, :meth:`flat_start` is enough and
+        a thousand times cheaper.
         """
         self._setpoints = np.zeros_like(self._setpoints)
         self._build()
 
-    def flat_start(self) -> None:
+    def flat_start(self, *, keep_system_matrix: bool = False) -> None:
         """Make the next solve start from OpenDSS's initial (flat) state, as after a compile.
 
-        OpenDSS's ``init`` costs microseconds where :meth:`recompile` costs milliseconds, and
-        the next solve is bit-identical to a freshly compiled engine's (tested), so a day's
-        numbers do not depend on what the engine solved before it.
+        ``init`` resets the voltages to the flat start; ``set loadmult`` through the text
+        interface (unlike the API's ``LoadMult``) makes OpenDSS rebuild its system matrix at
+        the next solve, whose λ it depends on in the last bits. Together they cost microseconds
+        where :meth:`recompile` costs milliseconds, and the next solve is bit-identical to a
+        freshly compiled engine's with the same hubs and setpoints (tested), so a day's or an
+        episode's numbers do not depend on what the engine solved before it.
+
+        ``keep_system_matrix``: ``init`` only, the matrix of an earlier λ kept (~1e-7 pu
+        apart): what the fleet-day env did when its shipped policy was trained, so that
+        retraining it stays bit-identical.
         """
         self._command("init")
+        if not keep_system_matrix:
+            self._command(f"set loadmult={self._load_mult!r}")
+            self._dss.Solution.LoadMult(self._load_mult)  # exactly λ, whatever the text parsed
         self._last_v = None
 
     @property
@@ -230,6 +268,7 @@ class FeederEngine:
 
     # -- solving ------------------------------------------------------------------------------
     def _try_solve(self) -> bool:
+        self._pristine = False
         try:
             self._dss.Solution.Solve()
         except Exception:  # control-loop overflow (#485) is the one failure that raises

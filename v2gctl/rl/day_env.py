@@ -135,7 +135,10 @@ class DayFleetEnv(gym.Env):
         self.scale = float(options.get("scale", scale))
         self._lam = np.asarray(self.sim.profile.load_multiplier, dtype=float) * self.scale
         self.sim.supply.reset(int(options.get("fleet_seed", fleet_seed)))
-        self.sim.engine.flat_start()
+        # The matrix kept, as when the shipped fleet-day policy was trained (README: retraining
+        # gives its weights bit for bit); the full flat start would make an episode independent
+        # of the earlier ones in the last bits (~1e-7 pu) too.
+        self.sim.engine.flat_start(keep_system_matrix=True)
         self.hour = self._violations = self._steps = 0
         self.hourly_means: list[float] = []
         self._to_next_active_hour()

@@ -132,7 +132,8 @@ class VoltageRegulationEnv(gym.Env):
         super().reset(seed=seed)
         self._t = 0
         self._violations = 0
-        self.engine.recompile()
+        # Bit-identical to a recompile (tested) at a fraction of its cost, and no new context.
+        self.engine.flat_start()
         self.supply.reset(int(self.np_random.integers(2**31 - 1)))
         return self._idle_observation(), {"load_multiplier": self._lam}
 

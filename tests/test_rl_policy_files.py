@@ -99,5 +99,7 @@ def test_copy_policy_names_its_own_weights(saved, tmp_path):
     copied = copy_policy(path.with_suffix(".json"), tmp_path / "shipped-name")
     meta = read_metadata(copied)
     assert meta["weights"] == "shipped-name.pt"
+    assert meta["actor_weights"] == "shipped-name.safetensors"
     assert meta["node_names"] == list(env.node_names)
-    assert load_policy(copied).path.name == "shipped-name.pt"
+    assert load_policy(copied).path.name == "shipped-name.safetensors"
+    assert (tmp_path / "shipped-name.pt").read_bytes() == path.with_suffix(".pt").read_bytes()

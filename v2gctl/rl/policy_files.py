@@ -1,11 +1,13 @@
 """A shipped or trained policy on disk: the actor's weights plus a metadata JSON.
 
-``NAME.pt`` holds only the SAC actor's ``state_dict`` (a few hundred kB; no critics, optimiser
-or replay buffer); ``NAME.json`` says what the policy was trained for (feeder, hubs and ratings,
-the observation function and its node layout, the reward), how (steps, seed, hyperparameters,
-torch threads, library versions) and the command that reproduces it. Loading a policy for a
-different feeder, hub set or node layout fails with a :class:`~v2gctl.errors.ConfigError`.
-"""
+``NAME.safetensors`` holds the SAC actor's weights for deployment (read into numpy without
+torch, :mod:`v2gctl.rl.actor`); ``NAME.pt`` the same weights as a torch ``state_dict`` (a few
+hundred kB; no critics, optimiser or replay buffer), for torch users and for runs written
+before the ``.safetensors`` copy existed (their loading needs torch). ``NAME.json`` says what
+the policy was trained for (feeder, hubs and ratings, the observation function and its node
+layout, the reward), how (steps, seed, hyperparameters, torch threads, library versions) and
+the command that reproduces it. Loading a policy for a different feeder, hub set or node layout
+fails with a :class:`~v2gctl.errors.ConfigError`."""
 
 from __future__ import annotations
 
@@ -20,9 +22,12 @@ import numpy as np
 
 from v2gctl.errors import ConfigError
 from v2gctl.outputs import write_json
+from v2gctl.rl.actor import NumpyActor, read_weights
 from v2gctl.rl.observations import OBSERVATION_BOUNDS, get_observation
 
 FORMAT = "v2gctl-sac-policy/1"
+#: The deployable copy of the actor's weights, next to the ``.pt`` and the ``.json``.
+DEPLOY_SUFFIX = ".safetensors"
 
 
 def library_versions() -> dict[str, str]:
@@ -39,31 +44,53 @@ def library_versions() -> dict[str, str]:
 
 
 def save_policy(model: Any, path: Path, metadata: Mapping[str, Any]) -> tuple[Path, Path]:
-    """Write ``path.pt`` (actor weights) and ``path.json`` (metadata) for a trained SAC model."""
+    """Write ``path.pt`` and ``path.safetensors`` (actor weights) and ``path.json`` (metadata)
+    for a trained SAC model."""
     import io
 
     import torch
 
     from v2gctl.outputs import atomic_write_bytes
+    from v2gctl.rl.actor import write_weights
 
     weights, meta_path = path.with_suffix(".pt"), path.with_suffix(".json")
+    state = model.policy.actor.state_dict()
     buffer = io.BytesIO()
-    torch.save(model.policy.actor.state_dict(), buffer)
+    torch.save(state, buffer)
     atomic_write_bytes(weights, buffer.getvalue())
-    write_json(meta_path, {"format": FORMAT, "weights": weights.name, **metadata})
+    write_weights(path.with_suffix(DEPLOY_SUFFIX), {k: v.cpu().numpy() for k, v in state.items()})
+    write_json(meta_path, {"format": FORMAT, **_weight_names(path), **metadata})
     return weights, meta_path
 
 
+def _weight_names(stem: Path) -> dict[str, str]:
+    """The metadata fields naming a policy's two weight files."""
+    return {
+        "weights": stem.with_suffix(".pt").name,
+        "actor_weights": stem.with_suffix(DEPLOY_SUFFIX).name,
+    }
+
+
 def copy_policy(source: str | Path, dest: str | Path) -> Path:
-    """Copy a policy (``.pt`` + ``.json``) to ``dest`` (a stem), e.g. into ``policies/``."""
+    """Copy a policy (``.pt``, ``.safetensors`` + ``.json``) to ``dest`` (a stem), e.g. into
+    ``policies/``; a ``.safetensors`` copy is made from the ``.pt`` where the source has none."""
     meta = read_metadata(source)
     dest = Path(dest).expanduser()
-    src_weights = Path(source).expanduser().with_suffix(".pt")
+    src = Path(source).expanduser()
     from v2gctl.outputs import atomic_write_bytes
+    from v2gctl.rl.actor import read_weights, write_weights
 
-    atomic_write_bytes(dest.with_suffix(".pt"), src_weights.read_bytes())
-    write_json(dest.with_suffix(".json"), {**meta, "weights": dest.with_suffix(".pt").name})
+    atomic_write_bytes(dest.with_suffix(".pt"), src.with_suffix(".pt").read_bytes())
+    write_weights(dest.with_suffix(DEPLOY_SUFFIX), read_weights(_weights_file(src)))
+    write_json(dest.with_suffix(".json"), {**meta, **_weight_names(dest)})
     return dest.with_suffix(".json")
+
+
+def _weights_file(path: Path) -> Path:
+    """The file the actor is read from: the ``.safetensors`` next to the metadata, else the
+    ``.pt`` (a run written before the ``.safetensors`` copy existed)."""
+    deploy = path.with_suffix(DEPLOY_SUFFIX)
+    return deploy if deploy.is_file() else path.with_suffix(".pt")
 
 
 def read_metadata(path: str | Path) -> dict[str, Any]:
@@ -152,7 +179,7 @@ class LoadedPolicy:
     """A deterministic SAC actor ready to map voltages to hub actions."""
 
     metadata: dict[str, Any]
-    actor: Any
+    actor: NumpyActor
     path: Path
 
     def act(
@@ -165,41 +192,31 @@ class LoadedPolicy:
     ) -> np.ndarray:
         """Deterministic action (n_hubs, 2) for one idle-solve voltage vector (and, for the
         ``day-fleet`` observation, the hour and the fleet view)."""
-        import torch
+        obs = self.observation(voltages_pu, load_multiplier, hour=hour, fleet=fleet)
+        return np.clip(self.actor(obs), -1.0, 1.0).reshape(-1, 2)
 
+    def observation(
+        self, voltages_pu: np.ndarray, load_multiplier: float, *, hour: int = 0, fleet: Any = None
+    ) -> np.ndarray:
+        """The actor's float32 input, built and clipped exactly as in training."""
         fn = get_observation(self.metadata["observation"])
         lo, hi = OBSERVATION_BOUNDS[self.metadata["observation"]]
         p_max = np.full(len(self.metadata["hubs"]), float(self.metadata.get("p_max_kw", 500.0)))
         raw = fn(voltages_pu, load_multiplier, hour=hour, fleet=fleet, p_max_kw=p_max)
-        obs = np.clip(raw, lo, hi).astype(np.float32)
-        with torch.no_grad():
-            a = self.actor(torch.as_tensor(obs[None, :]), deterministic=True)
-        return np.clip(a.numpy()[0].astype(np.float64), -1.0, 1.0).reshape(-1, 2)
+        return np.clip(raw, lo, hi).astype(np.float32)
 
 
 def load_policy(path: str | Path) -> LoadedPolicy:
-    """Rebuild the SAC actor from ``path`` (``.pt`` or ``.json``) and its metadata."""
-    import gymnasium as gym
-    import torch
-    from stable_baselines3.sac.policies import SACPolicy
-
+    """The deterministic actor of ``path`` (``.json``, ``.pt`` or ``.safetensors``) and its
+    metadata, in numpy: neither torch nor stable-baselines3 is imported for a policy with its
+    ``.safetensors`` weights."""
     meta = read_metadata(path)
-    weights = Path(path).expanduser().with_suffix(".pt")
-    if not weights.is_file():
-        raise ConfigError(f"policy weights {weights} do not exist")
-    lo, hi = OBSERVATION_BOUNDS[meta["observation"]]
-    obs_space = gym.spaces.Box(lo, hi, shape=(int(meta["observation_size"]),), dtype=np.float32)
-    act_space = gym.spaces.Box(-1.0, 1.0, shape=(2 * len(meta["hubs"]),), dtype=np.float32)
-    policy = SACPolicy(
-        obs_space,
-        act_space,
-        lr_schedule=lambda _: 0.0,
-        net_arch=list(meta["hyperparameters"]["net_arch"]),
+    weights = _weights_file(Path(path).expanduser())
+    actor = NumpyActor(
+        read_weights(weights),
+        meta["hyperparameters"]["net_arch"],
+        int(meta["observation_size"]),
+        2 * len(meta["hubs"]),
+        where=weights,
     )
-    try:
-        state = torch.load(weights, map_location="cpu", weights_only=True)
-        policy.actor.load_state_dict(state)
-    except (RuntimeError, OSError, KeyError) as exc:
-        raise ConfigError(f"policy weights {weights} do not match their metadata: {exc}") from None
-    policy.actor.eval()
-    return LoadedPolicy(meta, policy.actor, weights.resolve())
+    return LoadedPolicy(meta, actor, weights.resolve())

@@ -38,7 +38,9 @@ def write_json(path: Path, data: Any) -> None:
 
 
 def write_csv(path: Path, frame: pd.DataFrame, *, index: bool = False) -> None:
-    atomic_write_text(path, frame.to_csv(index=index, float_format="%.10g", lineterminator="\n"))
+    from v2gctl.csv_text import frame_to_csv  # pandas' bytes, a row at a time
+
+    atomic_write_text(path, frame_to_csv(frame, index=index, float_format="%.10g"))
 
 
 def _jsonable(value: Any) -> Any:

@@ -3,7 +3,7 @@ import os
 import numpy as np
 import pytest
 
-from v2gctl.engine import FeederEngine, HubModel
+from v2gctl.engine import RECOVERY_RAMP, FeederEngine, HubModel
 from v2gctl.errors import ConfigError, SolveError
 from v2gctl.hubs import PAPER_FIVE_HUBS as PAPER_FIVE
 
@@ -166,11 +166,11 @@ def test_one_context_for_the_engines_life(ieee34_master, monkeypatch):
     engine.set_hub_setpoints([500.0], [400.0])
     engine.solve()
     engine.set_hub_setpoints([-500.0], [-400.0])
-    engine.solve()  # diverges warm: recovered by a recompile (see above)
-    assert engine.recoveries == 1
+    engine.solve()  # diverges warm: recovered from the flat start, no compile
+    assert engine.recoveries == 1 and engine.compiles == 1
     engine.add_hubs(["890", "844"])  # a new hub set on a solved engine recompiles
     engine.recompile()
-    assert engine.compiles == 4 and engine._dss is context and len(made) == 1
+    assert engine.compiles == 3 and engine._dss is context and len(made) == 1
     assert len(engine.node_names) == 95 and engine.solve().mean() > 0.85
 
 
@@ -185,3 +185,23 @@ def test_hubs_added_in_place_equal_a_recompiled_engine(ieee34_master):
         got = _solve_at(in_place, lam, [500.0] * 5, [400.0] * 5)
         want = _solve_at(rebuilt, lam, [500.0] * 5, [400.0] * 5)
         assert all(np.array_equal(g, w) for g, w in zip(got, want, strict=True))
+
+
+def test_recovery_from_the_flat_start_equals_one_from_a_recompile(ieee34_master):
+    """The diverged case above, recovered without compiling, bit for bit as a fresh engine
+    ramping to the same setpoints (what the recovery did by recompiling)."""
+    engine = FeederEngine(ieee34_master)
+    engine.add_hubs(["890"])
+    engine.set_load_multiplier(1.5)
+    engine.set_hub_setpoints([500.0], [400.0])
+    engine.solve()
+    engine.set_hub_setpoints([-500.0], [-400.0])
+    recovered = engine.solve()
+    assert (engine.recoveries, engine.compiles) == (1, 1)
+    fresh = FeederEngine(ieee34_master)
+    fresh.add_hubs(["890"])
+    fresh.set_load_multiplier(1.5)
+    for fraction in (0.0, *RECOVERY_RAMP):
+        fresh.set_hub_setpoints([-500.0 * fraction], [-400.0 * fraction])
+        ramped = fresh.solve()
+    assert fresh.recoveries == 0 and np.array_equal(recovered, ramped)

@@ -303,16 +303,16 @@ class FeederEngine:
         return v.copy()
 
     def _recover(self) -> np.ndarray:
+        """Restart and ramp the setpoints up from zero: first from the flat start (bit-identical
+        to a fresh compile, and a thousand times cheaper), then, should that fail too, from a
+        real recompile."""
         target = self._setpoints.copy()
-        self._build()
-        for fraction in (0.0, *RECOVERY_RAMP):
-            self._apply(target * fraction)
-            if not self._try_solve() or not self._voltages().size:
-                break
-        else:
-            self._setpoints = target
-            self.recoveries += 1
-            return self._voltages()
+        for restart in (self.flat_start, self._build):
+            restart()
+            if self._ramp_to(target):
+                self._setpoints = target
+                self.recoveries += 1
+                return self._voltages()
         setpoints = ", ".join(
             f"{bus}: {p:.1f} kW / {q:.1f} kvar"
             for bus, (p, q) in zip(self._hub_buses, target, strict=True)
@@ -325,3 +325,11 @@ class FeederEngine:
             + (f" with hub setpoints {setpoints}" if setpoints else "")
             + f" (after recompiling and ramping; max_iterations={self.max_iterations})"
         )
+
+    def _ramp_to(self, target: np.ndarray) -> bool:
+        """Solve at rising fractions of ``target`` (zero first); False at the first failure."""
+        for fraction in (0.0, *RECOVERY_RAMP):
+            self._apply(target * fraction)
+            if not self._try_solve() or not self._voltages().size:
+                return False
+        return True

@@ -1,0 +1,138 @@
+"""Cost of a Gymnasium env step against the two-solve floor, of a reset, and RSS over resets.
+
+Run: ``python benchmarks/bench_env.py [--hubs 890] [--steps 3000] [--resets 300]``. In this one
+process, interleaved in blocks:
+
+* the **floor**: a bare OpenDSS context with the same hub generators doing what a step must
+  do, through the direct API: draw λ, set it and idle the hubs, solve, check convergence, read
+  every node voltage (the observation), set the action's setpoints, solve, check, read (the
+  reward's voltages);
+* the **env step**: ``VoltageRegulationEnv.step`` with random actions, its 100-step episodes'
+  resets included, as in training (target: <= 1.3x the floor);
+* a **reset** against a step (target: <= 10 steps), and the growth of the process's resident
+  memory over ``--resets`` resets after a warm-up (target: < 20 MB; a context per compile grew
+  it by ~2 MB per reset).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import opendssdirect
+
+from v2gctl.hubs import parse_hub_buses
+from v2gctl.resources import resolve_feeder
+from v2gctl.rl.env import VoltageRegulationEnv
+
+TARGET_STEP, TARGET_RESET_STEPS, TARGET_RSS_MB = 1.3, 10.0, 20.0
+
+
+def rss_mb() -> float:
+    """Resident set size of this process (Linux ``/proc``), in MB."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    raise RuntimeError("no VmRSS in /proc/self/status")
+
+
+def bare_context(buses: tuple[str, ...]):
+    """A context with the feeder and the hubs as the engine builds them (regulators off)."""
+    dss = opendssdirect.NewContext()
+    dss.Basic.AllowChangeDir(False)
+    dss.Text.Command(f'compile "{resolve_feeder("ieee34")}"')
+    for name in dss.RegControls.AllNames():
+        dss.Text.Command(f"RegControl.{name}.enabled=no")
+    dss.Text.Command("set controlmode=static")
+    dss.Solution.MaxIterations(100)
+    dss.Solution.Convergence(1e-6)
+    for bus in buses:
+        dss.Circuit.SetActiveBus(bus)
+        kv = dss.Bus.kVBase() * 3**0.5
+        dss.Text.Command(f"New Generator.g{bus} bus1={bus} phases=3 kV={kv} kW=0 kvar=0 model=1")
+    return dss
+
+
+def floor_steps(dss, rng: np.random.Generator, actions: np.ndarray) -> None:
+    """The floor of ``len(actions)`` steps: two direct-API solves and reads each."""
+    gens, solution, circuit = dss.Generators, dss.Solution, dss.Circuit
+    n_hubs = actions.shape[1] // 2
+    for action in actions.tolist():
+        solution.LoadMult(float(rng.uniform(0.1, 4.0)))
+        for i in range(n_hubs):
+            gens.Idx(i + 1)
+            gens.kW(0.0)
+            gens.kvar(0.0)
+        solution.Solve()
+        assert solution.Converged()
+        np.asarray(circuit.AllBusMagPu())
+        for i in range(n_hubs):
+            gens.Idx(i + 1)
+            gens.kW(500.0 * action[2 * i])
+            gens.kvar(400.0 * action[2 * i + 1])
+        solution.Solve()
+        assert solution.Converged()
+        np.asarray(circuit.AllBusMagPu())
+
+
+def env_steps(env: VoltageRegulationEnv, actions: np.ndarray) -> None:
+    for action in actions:
+        *_, truncated, _ = env.step(action)
+        if truncated:
+            env.reset()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--hubs", default="890")
+    parser.add_argument("--steps", type=int, default=3000, help="steps per side, in blocks")
+    parser.add_argument("--resets", type=int, default=300)
+    args = parser.parse_args()
+    buses = parse_hub_buses(args.hubs)
+    env = VoltageRegulationEnv(hubs=buses)
+    env.reset(seed=0)
+    dss = bare_context(buses)
+    rng = np.random.default_rng(0)
+    block = 200
+    floor_t, env_t = [], []
+    for _ in range(max(1, args.steps // block)):
+        actions = rng.uniform(-1, 1, (block, 2 * len(buses))).astype(np.float32)
+        t0 = time.perf_counter()
+        floor_steps(dss, rng, actions)
+        t1 = time.perf_counter()
+        env_steps(env, actions)
+        t2 = time.perf_counter()
+        floor_t.append((t1 - t0) / block)
+        env_t.append((t2 - t1) / block)
+    floor, step = statistics.median(floor_t), statistics.median(env_t)
+
+    for _ in range(20):  # warm-up: first allocations, caches
+        env.reset()
+        env.step(env.action_space.sample())
+    before = rss_mb()
+    reset_t = []
+    for _ in range(args.resets):
+        t0 = time.perf_counter()
+        env.reset()
+        reset_t.append(time.perf_counter() - t0)
+        env.step(env.action_space.sample())
+    growth = rss_mb() - before
+    reset = statistics.median(reset_t)
+
+    print(f"hubs {','.join(buses)}: {args.steps} steps a side in blocks of {block}, medians")
+    print(f"floor (two direct-API solves and reads): {floor * 1e3:.4f} ms/step")
+    print(f"env step, resets included:               {step * 1e3:.4f} ms/step")
+    print(f"ratio: {step / floor:.2f}x (target <= {TARGET_STEP}x)")
+    steps = reset / step
+    print(f"reset: {reset * 1e3:.4f} ms = {steps:.2f} steps (target <= {TARGET_RESET_STEPS})")
+    print(
+        f"RSS over {args.resets} resets: {before:.1f} -> {before + growth:.1f} MB, "
+        f"growth {growth:.1f} MB (target < {TARGET_RSS_MB} MB)"
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -3,10 +3,10 @@
 Run: ``python benchmarks/bench_env.py [--hubs 890] [--steps 3000] [--resets 300]``. In this one
 process, interleaved in blocks:
 
-* the **floor**: a bare OpenDSS context with the same hub generators doing what a step must
-  do, through the direct API: draw λ, set it and idle the hubs, solve, check convergence, read
-  every node voltage (the observation), set the action's setpoints, solve, check, read (the
-  reward's voltages);
+* the **floor**: a bare OpenDSS context with the same hub generators doing what each of the
+  env's steps did, through the direct API: set its λ and idle the hubs, solve, check
+  convergence, read every node voltage (the observation), set its setpoints, solve, check, read
+  (the reward's voltages);
 * the **env step**: ``VoltageRegulationEnv.step`` with random actions, its 100-step episodes'
   resets included, as in training (target: <= 1.3x the floor);
 * a **reset** against a step (target: <= 10 steps), and the growth of the process's resident
@@ -56,33 +56,40 @@ def bare_context(buses: tuple[str, ...]):
     return dss
 
 
-def floor_steps(dss, rng: np.random.Generator, actions: np.ndarray) -> None:
-    """The floor of ``len(actions)`` steps: two direct-API solves and reads each."""
+def floor_steps(dss, steps: list[tuple[float, list[float], list[float]]]) -> None:
+    """The floor of the env's own steps (λ, P and Q setpoints): two direct-API solves and
+    reads each. The same sequence, not fresh draws: a few hard steps (high λ, deep absorption)
+    take tens of iterations, so two random sequences differ by 20 % in solver work alone."""
     gens, solution, circuit = dss.Generators, dss.Solution, dss.Circuit
-    n_hubs = actions.shape[1] // 2
-    for action in actions.tolist():
-        solution.LoadMult(float(rng.uniform(0.1, 4.0)))
-        for i in range(n_hubs):
+    for lam, p_kw, q_kvar in steps:
+        solution.LoadMult(lam)
+        for i in range(len(p_kw)):
             gens.Idx(i + 1)
             gens.kW(0.0)
             gens.kvar(0.0)
         solution.Solve()
-        assert solution.Converged()
+        solution.Converged()
         np.asarray(circuit.AllBusMagPu())
-        for i in range(n_hubs):
+        for i, (p, q) in enumerate(zip(p_kw, q_kvar, strict=True)):
             gens.Idx(i + 1)
-            gens.kW(500.0 * action[2 * i])
-            gens.kvar(400.0 * action[2 * i + 1])
+            gens.kW(p)
+            gens.kvar(q)
         solution.Solve()
-        assert solution.Converged()
+        solution.Converged()
         np.asarray(circuit.AllBusMagPu())
 
 
-def env_steps(env: VoltageRegulationEnv, actions: np.ndarray) -> None:
+def env_steps(env: VoltageRegulationEnv, actions: np.ndarray) -> list:
+    """Step the env (resetting at the end of an episode); the (λ, P, Q) of every step."""
+    done = []
     for action in actions:
-        *_, truncated, _ = env.step(action)
+        *_, truncated, info = env.step(action)
+        done.append(
+            (info["load_multiplier"], info["p_set_kw"].tolist(), info["q_set_kvar"].tolist())
+        )
         if truncated:
             env.reset()
+    return done
 
 
 def main() -> None:
@@ -101,12 +108,12 @@ def main() -> None:
     for _ in range(max(1, args.steps // block)):
         actions = rng.uniform(-1, 1, (block, 2 * len(buses))).astype(np.float32)
         t0 = time.perf_counter()
-        floor_steps(dss, rng, actions)
+        steps = env_steps(env, actions)
         t1 = time.perf_counter()
-        env_steps(env, actions)
+        floor_steps(dss, steps)
         t2 = time.perf_counter()
-        floor_t.append((t1 - t0) / block)
-        env_t.append((t2 - t1) / block)
+        env_t.append((t1 - t0) / block)
+        floor_t.append((t2 - t1) / block)
     floor, step = statistics.median(floor_t), statistics.median(env_t)
 
     for _ in range(20):  # warm-up: first allocations, caches

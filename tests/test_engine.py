@@ -139,8 +139,8 @@ def test_flat_start_is_bit_identical_to_a_fresh_compile(ieee34_master):
     rng = np.random.default_rng(7)
     used = FeederEngine(ieee34_master)
     used.add_hubs(["890", "844"])
-    for _ in range(4):
-        lam = float(rng.uniform(0.1, 4.0))
+    for lam in (1.25, *rng.uniform(0.1, 4.0, 3).tolist(), 1.25):  # the first λ again last
+        lam = float(lam)
         p, q = rng.uniform(-300, 300, 2).tolist(), rng.uniform(-300, 300, 2).tolist()
         _solve_at(used, float(rng.uniform(0.1, 4.0)), [400.0, 100.0], [-300.0, 50.0])
         used.flat_start()

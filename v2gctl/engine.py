@@ -131,9 +131,13 @@ class FeederEngine:
         names = [n.lower() for n in (self._dss.Generators.AllNames() or [])]
         for bus in self._hub_buses:
             self._gen_idx[bus] = names.index(self._gen_name(bus).lower()) + 1
+        self._gen_order = [self._gen_idx[bus] for bus in self._hub_buses]
         self._dss.Solution.LoadMult(self._load_mult)
         self._last_v = None
         self._pristine = True
+        #: λ of the system matrix OpenDSS holds (None: built at the next solve, at its λ).
+        self._matrix_lam: float | None = None
+        self._restarted = True
 
     def _command(self, text: str, *, what: str | None = None) -> None:
         try:
@@ -199,22 +203,37 @@ class FeederEngine:
     def flat_start(self, *, keep_system_matrix: bool = False) -> None:
         """Make the next solve start from OpenDSS's initial (flat) state, as after a compile.
 
-        ``init`` resets the voltages to the flat start; ``set loadmult`` through the text
-        interface (unlike the API's ``LoadMult``) makes OpenDSS rebuild its system matrix at
-        the next solve, whose λ it depends on in the last bits. Together they cost microseconds
-        where :meth:`recompile` costs milliseconds, and the next solve is bit-identical to a
-        freshly compiled engine's with the same hubs and setpoints (tested), so a day's or an
-        episode's numbers do not depend on what the engine solved before it.
+        ``init`` resets the voltages to the flat start. OpenDSS builds its system matrix at the
+        first solve after a compile and keeps it when λ changes through the API, and the
+        answers depend on that matrix's λ in the last bits (~1e-7 pu); so when the next solve
+        runs at another λ than the matrix's, ``set loadmult`` through the text interface has
+        OpenDSS rebuild it there. Together they cost microseconds where :meth:`recompile` costs
+        milliseconds, and the next solve is bit-identical to a freshly compiled engine's with
+        the same hubs and setpoints (tested), so a day's or an episode's numbers do not depend
+        on what the engine solved before it. A day that starts at the matrix's λ (every day of
+        one profile) pays for no rebuild.
 
-        ``keep_system_matrix``: ``init`` only, the matrix of an earlier λ kept (~1e-7 pu
-        apart): what the fleet-day env did when its shipped policy was trained, so that
-        retraining it stays bit-identical.
+        ``keep_system_matrix``: ``init`` only, the matrix of an earlier λ kept: what the
+        fleet-day env did when its shipped policy was trained, so that retraining it stays
+        bit-identical.
         """
         self._command("init")
-        if not keep_system_matrix:
+        self._restarted = self._restarted or not keep_system_matrix
+        self._last_v = None
+
+    def _flat_restart(self) -> None:
+        """A flat start that rebuilds the system matrix whatever its λ: a failed solve may
+        have left it unusable (a flat start on it alone does not recover)."""
+        self.flat_start()
+        self._matrix_lam = math.nan  # equal to no λ
+
+    def _match_fresh_matrix(self) -> None:
+        """Before the first solve after a flat start: the system matrix a compile would build."""
+        self._restarted = False
+        if self._matrix_lam is not None and self._matrix_lam != self._load_mult:
             self._command(f"set loadmult={self._load_mult!r}")
             self._dss.Solution.LoadMult(self._load_mult)  # exactly λ, whatever the text parsed
-        self._last_v = None
+        self._matrix_lam = self._load_mult
 
     @property
     def hub_buses(self) -> tuple[str, ...]:
@@ -248,11 +267,13 @@ class FeederEngine:
         self._apply(new)
 
     def _apply(self, setpoints: np.ndarray) -> None:
+        # Python floats from one tolist: iterating numpy rows made a step's setpoints cost
+        # as much as the floor's whole API calls.
         gens = self._dss.Generators
-        for bus, (p, q) in zip(self._hub_buses, setpoints, strict=True):
-            gens.Idx(self._gen_idx[bus])
-            gens.kW(float(p))
-            gens.kvar(float(q))
+        for idx, (p, q) in zip(self._gen_order, setpoints.tolist(), strict=True):
+            gens.Idx(idx)
+            gens.kW(p)
+            gens.kvar(q)
 
     def hub_output(self) -> np.ndarray:
         """What each hub really delivers after the last solve: rows of (kW, kvar) into the grid."""
@@ -269,6 +290,8 @@ class FeederEngine:
     # -- solving ------------------------------------------------------------------------------
     def _try_solve(self) -> bool:
         self._pristine = False
+        if self._restarted:
+            self._match_fresh_matrix()
         try:
             self._dss.Solution.Solve()
         except Exception:  # control-loop overflow (#485) is the one failure that raises
@@ -307,7 +330,7 @@ class FeederEngine:
         to a fresh compile, and a thousand times cheaper), then, should that fail too, from a
         real recompile."""
         target = self._setpoints.copy()
-        for restart in (self.flat_start, self._build):
+        for restart in (self._flat_restart, self._build):
             restart()
             if self._ramp_to(target):
                 self._setpoints = target

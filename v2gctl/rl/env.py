@@ -26,9 +26,10 @@ import numpy as np
 from v2gctl.engine import FeederEngine, HubModel
 from v2gctl.errors import ConfigError, SolveError
 from v2gctl.hubs import DEFAULT_P_MAX_KW, DEFAULT_Q_MAX_KVAR, connect_hubs
+from v2gctl.metrics import V_MAX, V_MIN
 from v2gctl.resources import resolve_feeder
 from v2gctl.rl.observations import OBSERVATION_BOUNDS, get_observation
-from v2gctl.rl.rewards import get_reward, violation_sizes
+from v2gctl.rl.rewards import get_reward
 from v2gctl.supply import HubSupply, make_supply
 
 ENV_ID = "v2gctl/VoltageRegulation-v0"
@@ -124,7 +125,8 @@ class VoltageRegulationEnv(gym.Env):
         self.engine.set_hub_setpoints(self._zeros, self._zeros)
         self._v_idle = self.engine.solve()
         obs = self.observation_fn(self._v_idle, self._lam)
-        return np.clip(obs, self.observation_space.low, self.observation_space.high)
+        # np.clip's result, several times cheaper on a vector this short
+        return np.minimum(np.maximum(obs, self.observation_space.low), self.observation_space.high)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -138,7 +140,7 @@ class VoltageRegulationEnv(gym.Env):
         return self._idle_observation(), {"load_multiplier": self._lam}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        a = np.clip(np.asarray(action, dtype=np.float64).reshape(-1, 2), -1.0, 1.0)
+        a = np.minimum(np.maximum(np.asarray(action, dtype=np.float64).reshape(-1, 2), -1.0), 1.0)
         dispatch = self.supply.limit(a[:, 0] * self.p_max, a[:, 1] * self.q_max)
         solve_failed = False
         try:
@@ -148,9 +150,11 @@ class VoltageRegulationEnv(gym.Env):
             # The engine is left usable with idle hubs; score the step as if nothing was done.
             solve_failed, v = True, self._v_idle
         self.supply.commit(dispatch, 1.0)
-        delivered = np.column_stack([dispatch.p_kw / self.p_max, dispatch.q_kvar / self.q_max])
+        delivered = np.empty((len(self.p_max), 2))
+        np.divide(dispatch.p_kw, self.p_max, out=delivered[:, 0])
+        np.divide(dispatch.q_kvar, self.q_max, out=delivered[:, 1])
         reward = float(self.reward_fn(v, delivered))
-        violated = bool(violation_sizes(v).any())
+        violated = bool(v.min() < V_MIN or v.max() > V_MAX)  # a node outside the band
         self._t += 1
         self._violations += violated
         info = {

@@ -17,12 +17,11 @@ process, interleaved in blocks:
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 from pathlib import Path
 
 import numpy as np
 import opendssdirect
+from _timing import clock, typical
 
 from v2gctl.hubs import parse_hub_buses
 from v2gctl.resources import resolve_feeder
@@ -107,14 +106,14 @@ def main() -> None:
     floor_t, env_t = [], []
     for _ in range(max(1, args.steps // block)):
         actions = rng.uniform(-1, 1, (block, 2 * len(buses))).astype(np.float32)
-        t0 = time.perf_counter()
+        t0 = clock()
         steps = env_steps(env, actions)
-        t1 = time.perf_counter()
+        t1 = clock()
         floor_steps(dss, steps)
-        t2 = time.perf_counter()
+        t2 = clock()
         env_t.append((t1 - t0) / block)
         floor_t.append((t2 - t1) / block)
-    floor, step = statistics.median(floor_t), statistics.median(env_t)
+    floor, step = typical(floor_t), typical(env_t)
 
     for _ in range(20):  # warm-up: first allocations, caches
         env.reset()
@@ -122,14 +121,16 @@ def main() -> None:
     before = rss_mb()
     reset_t = []
     for _ in range(args.resets):
-        t0 = time.perf_counter()
+        t0 = clock()
         env.reset()
-        reset_t.append(time.perf_counter() - t0)
+        reset_t.append(clock() - t0)
         env.step(env.action_space.sample())
     growth = rss_mb() - before
-    reset = statistics.median(reset_t)
+    reset = typical(reset_t)
 
-    print(f"hubs {','.join(buses)}: {args.steps} steps a side in blocks of {block}, medians")
+    print(
+        f"hubs {','.join(buses)}: {args.steps} steps a side in blocks of {block}, median CPU times"
+    )
     print(f"floor (two direct-API solves and reads): {floor * 1e3:.4f} ms/step")
     print(f"env step, resets included:               {step * 1e3:.4f} ms/step")
     print(f"ratio: {step / floor:.2f}x (target <= {TARGET_STEP}x)")

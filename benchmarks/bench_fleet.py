@@ -1,4 +1,4 @@
-"""Cost of a day with the EV fleet against the same day without it (target: <= 2x).
+"""Cost of a day with the EV fleet against the same day without it (target: <= 1.6x, none).
 
 Run: ``python benchmarks/bench_fleet.py [--hubs 890] [--days 30] [--controller droop]``.
 Both days are timed in this one process, interleaved day by day: the same scenario with
@@ -11,15 +11,19 @@ per-hour cost (start_hour, limit, commit with the SOC/SOH update).
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
+
+from _timing import clock, typical
 
 from v2gctl.hubs import parse_hub_buses
 from v2gctl.simulation import DaySimulator, Scenario
 
+#: Targets of the fleet's cost per controller: ``none`` isolates the fleet's own work (its
+#: target is for five hubs, the heavier case); others are held to the first target.
+TARGETS = {"none": 1.6}
+
 
 def interleaved(sims: dict[bool, DaySimulator], controller: str, days: int) -> dict:
-    """Median day time and solves in the V2G window per simulator, the days alternating.
+    """Median day CPU time and solves in the V2G window per simulator, the days alternating.
 
     Alternating the two scenarios day by day keeps a shared machine's load changes out of
     the ratio.
@@ -29,12 +33,12 @@ def interleaved(sims: dict[bool, DaySimulator], controller: str, days: int) -> d
     iterations = dict.fromkeys(sims, 0)
     for _ in range(days):
         for ev, sim in sims.items():
-            t0 = time.perf_counter()
+            t0 = clock()
             result = sim.run(ctrls[ev], name=controller)
-            times[ev].append(time.perf_counter() - t0)
+            times[ev].append(clock() - t0)
             hours = result.hourly.groupby("hour")["inner_iterations"].first()
             iterations[ev] = int(hours.sum())
-    return {ev: (statistics.median(t), iterations[ev]) for ev, t in times.items()}
+    return {ev: (typical(t), iterations[ev]) for ev, t in times.items()}
 
 
 def main() -> None:
@@ -57,7 +61,7 @@ def main() -> None:
         print(
             f"{controller:>8}: with fleet {with_fleet * 1e3:7.2f} ms/day ({it_fleet} solves in "
             f"the window), without {without * 1e3:7.2f} ms/day ({it_plain}); "
-            f"ratio {with_fleet / without:.2f}x (target <= 2x)"
+            f"ratio {with_fleet / without:.2f}x (target <= {TARGETS.get(controller, 2.0)}x)"
         )
 
 

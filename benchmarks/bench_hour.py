@@ -1,9 +1,9 @@
 """Cost of one simulated hour against a bare OpenDSS solve-and-read on the same feeder.
 
 Run: ``python benchmarks/bench_hour.py [--hubs 890] [--days 200]``. Both are timed in this one
-process, interleaved, and the ratio is printed (target: <= 1.5x). The bare reference sets the
-load multiplier and the hub setpoints through the direct API, solves, checks convergence and
-reads every node voltage; the simulated hour is ``DaySimulator.run`` with the ``none``
+process, interleaved day by day, and the ratio is printed (target: <= 1.3x). The bare reference
+sets the load multiplier and the hub setpoints through the direct API, solves, checks convergence
+and reads every node voltage; the simulated hour is ``DaySimulator.run`` with the ``none``
 controller (profile, controller call, supply, records and the day's metrics included) divided
 by 24.
 """
@@ -11,15 +11,17 @@ by 24.
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 import opendssdirect
+from _timing import clock, typical
 
 from v2gctl.hubs import parse_hub_buses
 from v2gctl.profiles import load_profile
 from v2gctl.resources import resolve_feeder
 from v2gctl.simulation import DaySimulator, Scenario
+
+TARGET = 1.3
 
 
 def bare_day(dss, profile, n_hubs: int) -> None:
@@ -61,19 +63,18 @@ def main() -> None:
     controller = sim.make_controller("none")
     bare_t, sim_t = [], []
     for _ in range(args.days):
-        t0 = time.perf_counter()
+        t0 = clock()
         bare_day(dss, profile, len(buses))
-        t1 = time.perf_counter()
+        t1 = clock()
         sim.run(controller, name="none")
-        t2 = time.perf_counter()
+        t2 = clock()
         bare_t.append(t1 - t0)
         sim_t.append(t2 - t1)
-    bare = np.median(bare_t) / 24 * 1e3
-    simulated = np.median(sim_t) / 24 * 1e3
-    print(f"hubs {','.join(buses)}, {args.days} days, median per hour")
+    bare, simulated = typical(bare_t) / 24 * 1e3, typical(sim_t) / 24 * 1e3
+    print(f"hubs {','.join(buses)}, {args.days} days, per hour (median CPU time: see _timing)")
     print(f"bare OpenDSS solve-and-read: {bare:.4f} ms")
     print(f"v2gctl simulated hour:       {simulated:.4f} ms")
-    print(f"ratio: {simulated / bare:.2f}x (target <= 1.5x)")
+    print(f"ratio: {simulated / bare:.2f}x (target <= {TARGET}x)")
 
 
 if __name__ == "__main__":

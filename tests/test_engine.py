@@ -205,3 +205,11 @@ def test_recovery_from_the_flat_start_equals_one_from_a_recompile(ieee34_master)
         fresh.set_hub_setpoints([-500.0 * fraction], [-400.0 * fraction])
         ramped = fresh.solve()
     assert fresh.recoveries == 0 and np.array_equal(recovered, ramped)
+
+
+def test_voltages_read_from_the_buffer_equal_the_public_call(ieee34_master):
+    engine = FeederEngine(ieee34_master)
+    engine.set_load_multiplier(2.0)
+    v = engine.solve()
+    assert v.dtype == np.float64
+    assert np.array_equal(v, np.asarray(engine._dss.Circuit.AllBusMagPu(), dtype=float))

@@ -13,7 +13,7 @@ up with a :class:`~v2gctl.errors.SolveError`.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -103,6 +103,7 @@ class FeederEngine:
 
             self._dss = opendssdirect.NewContext()
             self._dss.Basic.AllowChangeDir(False)
+            self._read_pu = _voltage_reader(self._dss)
         else:
             self._command("clear")
         self.compiles += 1
@@ -299,7 +300,7 @@ class FeederEngine:
         return bool(self._dss.Solution.Converged())
 
     def _voltages(self) -> np.ndarray:
-        v = np.asarray(self._dss.Circuit.AllBusMagPu(), dtype=float)
+        v = self._read_pu()
         # A finite sum proves every entry finite (nan and inf propagate); only an overflow of
         # huge finite values needs the elementwise check.
         if not (math.isfinite(v.sum()) or np.isfinite(v).all()):
@@ -356,3 +357,21 @@ class FeederEngine:
             if not self._try_solve() or not self._voltages().size:
                 return False
         return True
+
+
+def _voltage_reader(dss: Any) -> Callable[[], np.ndarray]:
+    """``Circuit.AllBusMagPu()`` as a float64 array, read straight from the engine's result
+    buffer (a copy): opendssdirect's public call builds a Python list of it first, which cost
+    ~5 µs of a ~40 µs solve. Falls back to the public call where its internals differ."""
+    circuit = dss.Circuit
+    try:
+        fill, check = circuit._lib.Circuit_Get_AllBusVmagPu_GR, circuit._check_for_error
+        read = circuit._api_util.get_float64_gr_array
+    except AttributeError:
+        return lambda: np.asarray(circuit.AllBusMagPu(), dtype=float)
+
+    def read_pu() -> np.ndarray:
+        check(fill())
+        return read()
+
+    return read_pu

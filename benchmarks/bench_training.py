@@ -61,6 +61,11 @@ def interleaved_rates(envs: list[gym.Env], steps: int, rounds: int) -> list[floa
     return [(steps // rounds) * rounds / t for t in spent]
 
 
+#: Training steps/s on the feeder env over a null env's: the feeder costs at most a tenth of a
+#: training step (the network's updates are the rest).
+TARGET = 0.9
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--hubs", default="890,844,832,830,860")
@@ -80,7 +85,10 @@ def main() -> None:
     print(f"hubs {args.hubs}, {args.steps} steps, torch threads {args.threads}")
     print(f"feeder env : {ours:7.1f} training steps/s")
     print(f"null env   : {ref:7.1f} training steps/s")
-    print(f"ratio      : {ours / ref:.3f}  (env share of a training step: {1 - ours / ref:.1%})")
+    print(
+        f"ratio      : {ours / ref:.3f}  (env share of a training step: {1 - ours / ref:.1%}; "
+        f"target >= {TARGET})"
+    )
     for meta_path in sorted(shipped_dir("policies").glob("*.json")):
         meta = json.loads(meta_path.read_text())
         print(

@@ -1,4 +1,5 @@
-"""Cost of a day with the EV fleet against the same day without it (target: <= 1.6x, none).
+"""Cost of a day with the EV fleet against the same day without it (target: <= 2x; <= 1.6x
+with ``none`` on several hubs).
 
 Run: ``python benchmarks/bench_fleet.py [--hubs 890] [--days 30] [--controller droop]``.
 Both days are timed in this one process, interleaved day by day: the same scenario with
@@ -17,9 +18,9 @@ from _timing import clock, typical
 from v2gctl.hubs import parse_hub_buses
 from v2gctl.simulation import DaySimulator, Scenario
 
-#: Targets of the fleet's cost per controller: ``none`` isolates the fleet's own work (its
-#: target is for five hubs, the heavier case); others are held to the first target.
-TARGETS = {"none": 1.6}
+#: The fleet's cost: at most 2x a plain day, and with ``none`` on several hubs (800 EVs, where
+#: the fleet's own work is not hidden behind closed-loop solves) at most 1.6x.
+TARGET, TARGET_NONE_MULTI_HUB = 2.0, 1.6
 
 
 def interleaved(sims: dict[bool, DaySimulator], controller: str, days: int) -> dict:
@@ -58,10 +59,11 @@ def main() -> None:
             sim.run(sim.make_controller(controller))
         timed = interleaved(sims, controller, args.days)
         (with_fleet, it_fleet), (without, it_plain) = timed[True], timed[False]
+        target = TARGET_NONE_MULTI_HUB if controller == "none" and len(hubs) > 1 else TARGET
         print(
             f"{controller:>8}: with fleet {with_fleet * 1e3:7.2f} ms/day ({it_fleet} solves in "
             f"the window), without {without * 1e3:7.2f} ms/day ({it_plain}); "
-            f"ratio {with_fleet / without:.2f}x (target <= {TARGETS.get(controller, 2.0)}x)"
+            f"ratio {with_fleet / without:.2f}x (target <= {target}x)"
         )
 
 

@@ -1,11 +1,11 @@
 """Run every benchmark on this machine and write the table the README links to.
 
 Run: ``python benchmarks/run_all.py [--output docs/benchmarks.md] [--only NAME ...]
-[--runs 3]``. Each benchmark runs ``--runs`` times as its own process; every line that names a
-target (each benchmark prints its ratio and its target) is collected, and the file lists per
-benchmark the range of each figure over the runs, the machine (CPU, cores, load average before
-and after) and the library versions. No figure in it is typed by hand: rerun this script on
-the machine whose numbers you want.
+[--runs 3]``. Each benchmark runs ``--runs`` times as its own process; every line that names
+a ratio or a target (each benchmark prints its ratio and its target) is collected, and the
+file lists per benchmark the range of each figure over the runs, the machine (CPU, cores,
+load average before and after) and the library versions. No figure in it is typed by hand:
+rerun this script on the machine whose numbers you want.
 """
 
 from __future__ import annotations
@@ -63,7 +63,7 @@ def machine() -> list[str]:
 
 
 def run(script_args: list[str]) -> list[str]:
-    """The lines of one run of a benchmark that name a target (its results)."""
+    """The lines of one run of a benchmark that name a target or a ratio (its results)."""
     done = subprocess.run(
         [sys.executable, str(HERE / script_args[0]), *script_args[1:]],
         capture_output=True,
@@ -73,7 +73,7 @@ def run(script_args: list[str]) -> list[str]:
     if done.returncode != 0:
         tail = (done.stderr or done.stdout).strip().splitlines()[-1:]
         return [f"FAILED (exit {done.returncode}): {' '.join(tail)}"]
-    return [ln.strip() for ln in done.stdout.splitlines() if "target" in ln]
+    return [ln.strip() for ln in done.stdout.splitlines() if "target" in ln or "ratio" in ln]
 
 
 def merge(runs: list[list[str]]) -> list[str]:

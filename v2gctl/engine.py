@@ -6,8 +6,8 @@ context, so a recompile (``clear`` + ``compile``) reuses the engine's own: a con
 grew a training run by ~2 MB per episode. The engine compiles the master file once, without
 changing the working directory, adds the V2G hubs as three-phase generators, and in the hot path
 sets the load multiplier and hub setpoints through the direct API, solves, checks convergence
-after every solve, and recovers (recompile, then ramp the setpoints up from zero) before it gives
-up with a :class:`~v2gctl.errors.SolveError`.
+after every solve, and recovers (a flat start, or else a recompile, then a ramp of the setpoints
+up from zero) before it gives up with a :class:`~v2gctl.errors.SolveError`.
 """
 
 from __future__ import annotations
@@ -80,10 +80,10 @@ class FeederEngine:
         self._load_mult = 1.0
         self._setpoints = np.zeros((0, 2))
         self._last_v: np.ndarray | None = None
-        #: How many solves needed the recovery path (recompile and ramp) and succeeded.
+        #: How many solves needed the recovery path (restart and ramp) and succeeded.
         self.recoveries = 0
-        #: How many times the master file was compiled (once, unless hubs change or a solve
-        #: needed the recovery path).
+        #: How many times the master file was compiled (once, unless the hub set changes after
+        #: a solve, :meth:`recompile` is called, or a recovery from the flat start failed).
         self.compiles = 0
         self._dss: Any = None
         #: True from a compile until the first solve: hubs can then be added in place.

@@ -90,12 +90,8 @@ def test_a_day_policy_acts_the_same_in_training_and_in_simulate(tmp_path, env):
     assert "--episode day" in meta["command"]
     policy = load_policy(run / "policy.json")
 
-    def act(obs):  # the same actor on the env's own observation
-        import torch
-
-        with torch.no_grad():
-            a = policy.actor(torch.as_tensor(obs[None, :]), deterministic=True)
-        return a.numpy()[0]
+    def act(obs):  # the same (numpy) actor on the env's own observation
+        return policy.actor(obs)
 
     play(env, act, profile=0, scale=1.0, fleet_seed=0)
     out = tmp_path / "sim"

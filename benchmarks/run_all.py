@@ -37,6 +37,7 @@ BENCHMARKS: dict[str, tuple[str, list[str]]] = {
     "env": ("an env step vs the two-solve floor; reset; RSS (hub 890)", ["bench_env.py"]),
     "env-five": ("the same, five hubs", ["bench_env.py", "--hubs", FIVE]),
     "process": ("whole processes: simulate sac vs droop, compare", ["bench_process.py"]),
+    "csv": ("writing result tables: the row-at-a-time writer vs pandas", ["bench_csv.py"]),
     "oracle": ("a five-hub oracle day vs a none day", ["bench_oracle.py"]),
     "sweep": ("sweep throughput, 2 workers vs 1", ["bench_sweep.py"]),
     "training": ("SAC training steps/s on the feeder env vs a null env", ["bench_training.py"]),

@@ -3,7 +3,7 @@ import os
 import numpy as np
 import pytest
 
-from v2gctl.engine import FeederEngine, HubModel
+from v2gctl.engine import RECOVERY_RAMP, FeederEngine, HubModel
 from v2gctl.errors import ConfigError, SolveError
 from v2gctl.hubs import PAPER_FIVE_HUBS as PAPER_FIVE
 
@@ -123,3 +123,93 @@ def test_second_feeder_compiles_with_hubs(ieee34mod2_master):
     idle = engine.solve().mean()
     engine.set_hub_setpoints([500.0] * 5, [400.0] * 5)
     assert engine.solve().mean() > idle + 0.05
+
+
+def _solve_at(engine, lam, p, q):
+    engine.set_load_multiplier(lam)
+    engine.set_hub_setpoints([0.0] * len(p), [0.0] * len(p))
+    idle = engine.solve()
+    engine.set_hub_setpoints(p, q)
+    return idle, engine.solve()
+
+
+def test_flat_start_is_bit_identical_to_a_fresh_compile(ieee34_master):
+    """After solves at other λ and setpoints: OpenDSS keeps the system matrix it built at an
+    earlier λ unless told to rebuild it (a plain ``init`` differed by ~4e-7 pu)."""
+    rng = np.random.default_rng(7)
+    used = FeederEngine(ieee34_master)
+    used.add_hubs(["890", "844"])
+    for lam in (1.25, *rng.uniform(0.1, 4.0, 3).tolist(), 1.25):  # the first λ again last
+        lam = float(lam)
+        p, q = rng.uniform(-300, 300, 2).tolist(), rng.uniform(-300, 300, 2).tolist()
+        _solve_at(used, float(rng.uniform(0.1, 4.0)), [400.0, 100.0], [-300.0, 50.0])
+        used.flat_start()
+        fresh = FeederEngine(ieee34_master)
+        fresh.add_hubs(["890", "844"])
+        for got, want in zip(_solve_at(used, lam, p, q), _solve_at(fresh, lam, p, q), strict=True):
+            assert np.array_equal(got, want)
+
+
+def test_one_context_for_the_engines_life(ieee34_master, monkeypatch):
+    """A context per compile is never freed (RSS grew ~2 MB per env reset): hubs added to a
+    fresh engine need no second compile, and recompiles and recoveries reuse the context."""
+    import opendssdirect
+
+    made = []
+    real = opendssdirect.NewContext
+    monkeypatch.setattr(opendssdirect, "NewContext", lambda: made.append(1) or real())
+    engine = FeederEngine(ieee34_master)
+    context = engine._dss
+    engine.add_hubs(["890"])
+    assert engine.compiles == 1
+    engine.set_load_multiplier(1.5)
+    engine.set_hub_setpoints([500.0], [400.0])
+    engine.solve()
+    engine.set_hub_setpoints([-500.0], [-400.0])
+    engine.solve()  # diverges warm: recovered from the flat start, no compile
+    assert engine.recoveries == 1 and engine.compiles == 1
+    engine.add_hubs(["890", "844"])  # a new hub set on a solved engine recompiles
+    engine.recompile()
+    assert engine.compiles == 3 and engine._dss is context and len(made) == 1
+    assert len(engine.node_names) == 95 and engine.solve().mean() > 0.85
+
+
+def test_hubs_added_in_place_equal_a_recompiled_engine(ieee34_master):
+    in_place = FeederEngine(ieee34_master)
+    in_place.add_hubs(list(PAPER_FIVE))
+    rebuilt = FeederEngine(ieee34_master)
+    rebuilt.add_hubs(["890"])
+    rebuilt.add_hubs(list(PAPER_FIVE))  # hubs already present: a real recompile
+    assert (in_place.compiles, rebuilt.compiles) == (1, 2)
+    for lam in (1.5, 3.0):
+        got = _solve_at(in_place, lam, [500.0] * 5, [400.0] * 5)
+        want = _solve_at(rebuilt, lam, [500.0] * 5, [400.0] * 5)
+        assert all(np.array_equal(g, w) for g, w in zip(got, want, strict=True))
+
+
+def test_recovery_from_the_flat_start_equals_one_from_a_recompile(ieee34_master):
+    """The diverged case above, recovered without compiling, bit for bit as a fresh engine
+    ramping to the same setpoints (what the recovery did by recompiling)."""
+    engine = FeederEngine(ieee34_master)
+    engine.add_hubs(["890"])
+    engine.set_load_multiplier(1.5)
+    engine.set_hub_setpoints([500.0], [400.0])
+    engine.solve()
+    engine.set_hub_setpoints([-500.0], [-400.0])
+    recovered = engine.solve()
+    assert (engine.recoveries, engine.compiles) == (1, 1)
+    fresh = FeederEngine(ieee34_master)
+    fresh.add_hubs(["890"])
+    fresh.set_load_multiplier(1.5)
+    for fraction in (0.0, *RECOVERY_RAMP):
+        fresh.set_hub_setpoints([-500.0 * fraction], [-400.0 * fraction])
+        ramped = fresh.solve()
+    assert fresh.recoveries == 0 and np.array_equal(recovered, ramped)
+
+
+def test_voltages_read_from_the_buffer_equal_the_public_call(ieee34_master):
+    engine = FeederEngine(ieee34_master)
+    engine.set_load_multiplier(2.0)
+    v = engine.solve()
+    assert v.dtype == np.float64
+    assert np.array_equal(v, np.asarray(engine._dss.Circuit.AllBusMagPu(), dtype=float))

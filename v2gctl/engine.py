@@ -1,19 +1,22 @@
 """The OpenDSS feeder engine: the only module of v2gctl that imports opendssdirect.
 
-One :class:`FeederEngine` owns one OpenDSS context (``dss.NewContext()``), so several engines
-live side by side in one process and never share state. It compiles the master file once,
-without changing the working directory, adds the V2G hubs as three-phase generators, and in the
-hot path sets the load multiplier and hub setpoints through the direct API, solves, checks
-convergence after every solve, and recovers (recompile, then ramp the setpoints up from zero)
-before it gives up with a :class:`~v2gctl.errors.SolveError`.
+One :class:`FeederEngine` owns one OpenDSS context (``dss.NewContext()``) for its whole life, so
+several engines live side by side in one process and never share state. OpenDSS never frees a
+context, so a recompile (``clear`` + ``compile``) reuses the engine's own: a context per compile
+grew a training run by ~2 MB per episode. The engine compiles the master file once, without
+changing the working directory, adds the V2G hubs as three-phase generators, and in the hot path
+sets the load multiplier and hub setpoints through the direct API, solves, checks convergence
+after every solve, and recovers (a flat start, or else a recompile, then a ramp of the setpoints
+up from zero) before it gives up with a :class:`~v2gctl.errors.SolveError`.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -107,21 +110,33 @@ class FeederEngine:
         self._load_mult = 1.0
         self._setpoints = np.zeros((0, 2))
         self._last_v: np.ndarray | None = None
-        #: How many solves needed the recovery path (recompile and ramp) and succeeded.
+        #: How many solves needed the recovery path (restart and ramp) and succeeded.
         self.recoveries = 0
+        #: How many times the master file was compiled (once, unless the hub set changes after
+        #: a solve, :meth:`recompile` is called, or a recovery from the flat start failed).
+        self.compiles = 0
+        self._dss: Any = None
+        #: True from a compile until the first solve: hubs can then be added in place.
+        self._pristine = False
         self._build()
         self.node_names: tuple[str, ...] = tuple(self._dss.Circuit.AllNodeNames())
         self.bus_names: tuple[str, ...] = tuple(self._dss.Circuit.AllBusNames())
-        self._bus_set = frozenset(self.bus_names)  # IEEE 8500: 4876 buses, looked up per bus
+        # A set for membership: three_phase_buses asks once per bus (quadratic on a tuple).
+        self._bus_set = frozenset(self.bus_names)
         self._node_index = {name: i for i, name in enumerate(self.node_names)}
 
     # -- construction -------------------------------------------------------------------------
     def _build(self) -> None:
-        """(Re)compile the circuit into a fresh context and re-create the hubs."""
-        import opendssdirect
+        """(Re)compile the circuit into the engine's context and re-create the hubs."""
+        if self._dss is None:
+            import opendssdirect
 
-        self._dss = opendssdirect.NewContext()
-        self._dss.Basic.AllowChangeDir(False)
+            self._dss = opendssdirect.NewContext()
+            self._dss.Basic.AllowChangeDir(False)
+            self._read_pu = _voltage_reader(self._dss)
+        else:
+            self._command("clear")
+        self.compiles += 1
         self._command(f'compile "{self.master}"', what=f"compile {self.master}")
         if self._dss.Circuit.NumNodes() == 0:
             raise ConfigError(f"feeder {self.master} compiled to an empty circuit")
@@ -141,6 +156,10 @@ class FeederEngine:
         self._command(f"set maxcontroliter={self.max_control_iterations}")
         self._dss.Solution.MaxIterations(self.max_iterations)
         self._dss.Solution.Convergence(self.tolerance)
+        self._new_hub_generators()
+
+    def _new_hub_generators(self) -> None:
+        """Create the hubs' generators in the compiled (not yet solved) circuit."""
         model = self._hub_model
         for bus in self._hub_buses:
             kv = self.bus_kv_ll(bus)
@@ -152,8 +171,13 @@ class FeederEngine:
         names = [n.lower() for n in (self._dss.Generators.AllNames() or [])]
         for bus in self._hub_buses:
             self._gen_idx[bus] = names.index(self._gen_name(bus).lower()) + 1
+        self._gen_order = [self._gen_idx[bus] for bus in self._hub_buses]
         self._dss.Solution.LoadMult(self._load_mult)
         self._last_v = None
+        self._pristine = True
+        #: λ of the system matrix OpenDSS holds (None: built at the next solve, at its λ).
+        self._matrix_lam: float | None = None
+        self._restarted = True
 
     def _command(self, text: str, *, what: str | None = None) -> None:
         try:
@@ -200,31 +224,64 @@ class FeederEngine:
 
     # -- hubs ---------------------------------------------------------------------------------
     def add_hubs(self, buses: Sequence[str], model: HubModel | None = None) -> None:
-        """Add one three-phase constant-PQ generator per bus (idle until given setpoints)."""
+        """Add one three-phase constant-PQ generator per bus (idle until given setpoints).
+
+        On a freshly compiled engine without hubs (the usual case) the generators are added in
+        place: the same commands as a compile with hubs, so no second compile. Otherwise the
+        circuit is recompiled with the new hub set.
+        """
+        fresh = self._pristine and not self._hub_buses
         self._hub_buses = tuple(b.lower() for b in buses)
         self._hub_model = model or HubModel()
         self._setpoints = np.zeros((len(self._hub_buses), 2))
-        self._build()
+        if fresh:
+            self._new_hub_generators()
+        else:
+            self._build()
 
     def recompile(self) -> None:
-        """Start afresh (hubs idle): later solves no longer depend on earlier ones' states.
+        """Compile afresh into the same context (hubs idle), e.g. after the master file changed.
 
-        OpenDSS warm-starts each solve from the last solution, so results differ in the last
-        bits with the history; a reinforcement-learning episode recompiles at reset so that the
-        same seed gives bit-identical episodes.
+        To make the next solve independent of earlier ones, :meth:`flat_start` is enough and
+        a thousand times cheaper.
         """
         self._setpoints = np.zeros_like(self._setpoints)
         self._build()
 
-    def flat_start(self) -> None:
+    def flat_start(self, *, keep_system_matrix: bool = False) -> None:
         """Make the next solve start from OpenDSS's initial (flat) state, as after a compile.
 
-        OpenDSS's ``init`` costs microseconds where :meth:`recompile` costs milliseconds, and
-        the next solve is bit-identical to a freshly compiled engine's (tested), so a day's
-        numbers do not depend on what the engine solved before it.
+        ``init`` resets the voltages to the flat start. OpenDSS builds its system matrix at the
+        first solve after a compile and keeps it when λ changes through the API, and the
+        answers depend on that matrix's λ in the last bits (~1e-7 pu); so when the next solve
+        runs at another λ than the matrix's, ``set loadmult`` through the text interface has
+        OpenDSS rebuild it there. Together they cost microseconds where :meth:`recompile` costs
+        milliseconds, and the next solve is bit-identical to a freshly compiled engine's with
+        the same hubs and setpoints (tested), so a day's or an episode's numbers do not depend
+        on what the engine solved before it. A day that starts at the matrix's λ (every day of
+        one profile) pays for no rebuild.
+
+        ``keep_system_matrix``: ``init`` only, the matrix of an earlier λ kept: what the
+        fleet-day env did when its shipped policy was trained, so that retraining it stays
+        bit-identical.
         """
         self._command("init")
+        self._restarted = self._restarted or not keep_system_matrix
         self._last_v = None
+
+    def _flat_restart(self) -> None:
+        """A flat start that rebuilds the system matrix whatever its λ: a failed solve may
+        have left it unusable (a flat start on it alone does not recover)."""
+        self.flat_start()
+        self._matrix_lam = math.nan  # equal to no λ
+
+    def _match_fresh_matrix(self) -> None:
+        """Before the first solve after a flat start: the system matrix a compile would build."""
+        self._restarted = False
+        if self._matrix_lam is not None and self._matrix_lam != self._load_mult:
+            self._command(f"set loadmult={self._load_mult!r}")
+            self._dss.Solution.LoadMult(self._load_mult)  # exactly λ, whatever the text parsed
+        self._matrix_lam = self._load_mult
 
     @property
     def hub_buses(self) -> tuple[str, ...]:
@@ -258,11 +315,13 @@ class FeederEngine:
         self._apply(new)
 
     def _apply(self, setpoints: np.ndarray) -> None:
+        # Python floats from one tolist: iterating numpy rows made a step's setpoints cost
+        # as much as the floor's whole API calls.
         gens = self._dss.Generators
-        for bus, (p, q) in zip(self._hub_buses, setpoints, strict=True):
-            gens.Idx(self._gen_idx[bus])
-            gens.kW(float(p))
-            gens.kvar(float(q))
+        for idx, (p, q) in zip(self._gen_order, setpoints.tolist(), strict=True):
+            gens.Idx(idx)
+            gens.kW(p)
+            gens.kvar(q)
 
     def hub_output(self) -> np.ndarray:
         """What each hub really delivers after the last solve: rows of (kW, kvar) into the grid."""
@@ -278,6 +337,9 @@ class FeederEngine:
 
     # -- solving ------------------------------------------------------------------------------
     def _try_solve(self) -> bool:
+        self._pristine = False
+        if self._restarted:
+            self._match_fresh_matrix()
         try:
             self._dss.Solution.Solve()
         except Exception:  # control-loop overflow (#485) is the one failure that raises
@@ -285,7 +347,7 @@ class FeederEngine:
         return bool(self._dss.Solution.Converged())
 
     def _voltages(self) -> np.ndarray:
-        v = np.asarray(self._dss.Circuit.AllBusMagPu(), dtype=float)
+        v = self._read_pu()
         # A finite sum proves every entry finite (nan and inf propagate); only an overflow of
         # huge finite values needs the elementwise check.
         if not (math.isfinite(v.sum()) or np.isfinite(v).all()):
@@ -312,16 +374,16 @@ class FeederEngine:
         return v.copy()
 
     def _recover(self) -> np.ndarray:
+        """Restart and ramp the setpoints up from zero: first from the flat start (bit-identical
+        to a fresh compile, and a thousand times cheaper), then, should that fail too, from a
+        real recompile."""
         target = self._setpoints.copy()
-        self._build()
-        for fraction in (0.0, *RECOVERY_RAMP):
-            self._apply(target * fraction)
-            if not self._try_solve() or not self._voltages().size:
-                break
-        else:
-            self._setpoints = target
-            self.recoveries += 1
-            return self._voltages()
+        for restart in (self._flat_restart, self._build):
+            restart()
+            if self._ramp_to(target):
+                self._setpoints = target
+                self.recoveries += 1
+                return self._voltages()
         setpoints = ", ".join(
             f"{bus}: {p:.1f} kW / {q:.1f} kvar"
             for bus, (p, q) in zip(self._hub_buses, target, strict=True)
@@ -335,3 +397,29 @@ class FeederEngine:
             + f" (after recompiling and ramping; max_iterations={self.max_iterations}, "
             f"max_control_iterations={self.max_control_iterations})"
         )
+
+    def _ramp_to(self, target: np.ndarray) -> bool:
+        """Solve at rising fractions of ``target`` (zero first); False at the first failure."""
+        for fraction in (0.0, *RECOVERY_RAMP):
+            self._apply(target * fraction)
+            if not self._try_solve() or not self._voltages().size:
+                return False
+        return True
+
+
+def _voltage_reader(dss: Any) -> Callable[[], np.ndarray]:
+    """``Circuit.AllBusMagPu()`` as a float64 array, read straight from the engine's result
+    buffer (a copy): opendssdirect's public call builds a Python list of it first, which cost
+    ~5 µs of a ~40 µs solve. Falls back to the public call where its internals differ."""
+    circuit = dss.Circuit
+    try:
+        fill, check = circuit._lib.Circuit_Get_AllBusVmagPu_GR, circuit._check_for_error
+        read = circuit._api_util.get_float64_gr_array
+    except AttributeError:
+        return lambda: np.asarray(circuit.AllBusMagPu(), dtype=float)
+
+    def read_pu() -> np.ndarray:
+        check(fill())
+        return read()
+
+    return read_pu

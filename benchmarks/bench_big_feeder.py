@@ -3,7 +3,7 @@
 Run: ``python benchmarks/bench_big_feeder.py [--repeats 5] [--hubs auto:20] [--write]``.
 One process, interleaved repeats of:
 
-* the floor: a fresh OpenDSS context compiles the feeder with the same hub generators, then
+* the floor: one OpenDSS context (reused, cleared) compiles the feeder with the same hub generators, then
   each hour sets λ, idles the hubs, solves and reads every node voltage, and in the V2G hours
   sets the setpoints v2gctl dispatched, solves and reads again (48 solves at most);
 * v2gctl: ``DaySimulator`` built from the scenario (compile included) and ``run`` with the
@@ -39,10 +39,10 @@ def rss_mb() -> float:
     return float("nan")
 
 
-def floor_day(master: Path, buses, lam, active, p_set, q_set) -> None:
-    """Compile plus the day's direct-API solves and reads, nothing else."""
-    dss = opendssdirect.NewContext()
-    dss.Basic.AllowChangeDir(False)
+def floor_day(dss, master: Path, buses, lam, active, p_set, q_set) -> None:
+    """Compile plus the day's direct-API solves and reads, nothing else (into one reused
+    context: OpenDSS never returns a disposed context's memory)."""
+    dss.Text.Command("clear")
     dss.Text.Command(f'compile "{master}"')
     for name in dss.RegControls.AllNames():
         dss.Text.Command(f"RegControl.{name}.enabled=no")
@@ -114,10 +114,12 @@ def main() -> None:
     master = resolve_feeder("ieee8500")
     print(f"ieee8500, {n} hubs {','.join(scenario.hubs)}")
     print(f"{args.profile} x{args.load_scale:g}, droop loop=open, no EV; floor: {solves} solves")
+    floor_dss = opendssdirect.NewContext()
+    floor_dss.Basic.AllowChangeDir(False)
     ratios, rss, own_growth = [], [], []
     for k in range(args.repeats):
         t0 = time.perf_counter()
-        floor_day(master, scenario.hubs, lam, active, p_set, q_set)
+        floor_day(floor_dss, master, scenario.hubs, lam, active, p_set, q_set)
         floor = time.perf_counter() - t0
         gc.collect()
         before = rss_mb()
@@ -140,7 +142,7 @@ def main() -> None:
     print(
         f"peak RSS {peak:.0f} MB (target <= 400 MB); RSS growth over the repeats "
         f"{rss[-1] - rss[0]:+.0f} MB, of which during v2gctl's days {sum(own_growth[1:]):+.0f} MB "
-        "(target: none; the rest is the floor's own contexts)"
+        "(target: none)"
     )
 
 

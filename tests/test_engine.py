@@ -3,6 +3,7 @@ import os
 import numpy as np
 import pytest
 
+import v2gctl.engine as engine_module
 from v2gctl.engine import RECOVERY_RAMP, FeederEngine, HubModel
 from v2gctl.errors import ConfigError, SolveError
 from v2gctl.hubs import PAPER_FIVE_HUBS as PAPER_FIVE
@@ -158,6 +159,7 @@ def test_one_context_for_the_engines_life(ieee34_master, monkeypatch):
     made = []
     real = opendssdirect.NewContext
     monkeypatch.setattr(opendssdirect, "NewContext", lambda: made.append(1) or real())
+    monkeypatch.setattr(engine_module, "_FREE_CONTEXTS", {})  # no pooled context to reuse
     engine = FeederEngine(ieee34_master)
     context = engine._dss
     engine.add_hubs(["890"])
@@ -213,3 +215,29 @@ def test_voltages_read_from_the_buffer_equal_the_public_call(ieee34_master):
     v = engine.solve()
     assert v.dtype == np.float64
     assert np.array_equal(v, np.asarray(engine._dss.Circuit.AllBusMagPu(), dtype=float))
+
+
+def test_a_collected_engines_context_is_reused_with_identical_answers(
+    ieee34_master, ieee34mod2_master, monkeypatch
+):
+    """OpenDSS never returns a disposed context's memory (IEEE 8500: ~32 MB a simulator built
+    in a loop): a collected engine's context goes to the next engine, cleared, and that
+    engine answers exactly as one in a new context."""
+    import gc
+
+    monkeypatch.setattr(engine_module, "_FREE_CONTEXTS", {})
+    fresh = FeederEngine(ieee34_master)
+    fresh.add_hubs(list(PAPER_FIVE))
+    want = _solve_at(fresh, 2.5, [400.0] * 5, [100.0] * 5)
+    other = FeederEngine(ieee34mod2_master, regulators=True)  # another circuit and settings
+    other.add_hubs(["890"])
+    _solve_at(other, 3.0, [500.0], [-400.0])
+    context = other._dss
+    del other
+    gc.collect()
+    reused = FeederEngine(ieee34_master)
+    assert reused._dss is context
+    reused.add_hubs(list(PAPER_FIVE))
+    for got, exp in zip(_solve_at(reused, 2.5, [400.0] * 5, [100.0] * 5), want, strict=True):
+        assert np.array_equal(got, exp)
+    assert reused.node_names == fresh.node_names

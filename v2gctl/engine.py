@@ -3,7 +3,8 @@
 One :class:`FeederEngine` owns one OpenDSS context (``dss.NewContext()``) for its whole life, so
 several engines live side by side in one process and never share state. OpenDSS never frees a
 context, so a recompile (``clear`` + ``compile``) reuses the engine's own: a context per compile
-grew a training run by ~2 MB per episode. The engine compiles the master file once, without
+grew a training run by ~2 MB per episode; and a collected engine hands its context to the
+next engine of the process (a pool), so building simulators in a loop stays flat too. The engine compiles the master file once, without
 changing the working directory, adds the V2G hubs as three-phase generators, and in the hot path
 sets the load multiplier and hub setpoints through the direct API, solves, checks convergence
 after every solve, and recovers (a flat start, or else a recompile, then a ramp of the setpoints
@@ -13,6 +14,8 @@ up from zero) before it gives up with a :class:`~v2gctl.errors.SolveError`.
 from __future__ import annotations
 
 import math
+import os
+import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,6 +37,31 @@ MAX_TAP_CHANGE: int | None = None
 
 #: Steps of the setpoint ramp used to recover a diverged solve (fractions of the target).
 RECOVERY_RAMP = (0.1, 0.25, 0.5, 0.75, 1.0)
+
+#: OpenDSS contexts of engines that were garbage-collected, kept for the next engine of this
+#: process: the engine library never returns a disposed context's memory (an IEEE 8500 circuit
+#: is ~32 MB, so building simulators in a loop grew without bound), while ``clear`` + compile
+#: into a reused context stays flat. Keyed by process id: a forked worker starts its own.
+_FREE_CONTEXTS: dict[int, list[Any]] = {}
+
+
+def _acquire_context() -> Any:
+    """A cleared OpenDSS context: a pooled one if this process has one, else a new one."""
+    free = _FREE_CONTEXTS.get(os.getpid())
+    if free:
+        ctx = free.pop()
+        ctx.Text.Command("clear")
+        return ctx
+    import opendssdirect
+
+    ctx = opendssdirect.NewContext()
+    ctx.Basic.AllowChangeDir(False)
+    return ctx
+
+
+def _release_context(pid: int, ctx: Any) -> None:
+    if pid == os.getpid():
+        _FREE_CONTEXTS.setdefault(pid, []).append(ctx)
 
 
 def _names(names: Sequence[str] | None) -> list[str]:
@@ -129,10 +157,9 @@ class FeederEngine:
     def _build(self) -> None:
         """(Re)compile the circuit into the engine's context and re-create the hubs."""
         if self._dss is None:
-            import opendssdirect
-
-            self._dss = opendssdirect.NewContext()
-            self._dss.Basic.AllowChangeDir(False)
+            self._dss = _acquire_context()
+            # Back to the pool when this engine is collected (not at interpreter exit).
+            weakref.finalize(self, _release_context, os.getpid(), self._dss).atexit = False
             self._read_pu = _voltage_reader(self._dss)
         else:
             self._command("clear")

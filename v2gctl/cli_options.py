@@ -76,6 +76,21 @@ def scenario_options(func: Callable[..., Any]) -> Callable[..., Any]:
             help="Fleet file: a shipped name or a TOML path.",
         ),
         click.option(
+            "--load-noise",
+            type=float,
+            default=0.0,
+            show_default=True,
+            help="Forecast error of the hourly load multiplier, a relative standard deviation "
+            "in [0, 1): the day run is drawn around the profile (the forecast).",
+        ),
+        click.option(
+            "--participation-noise",
+            type=float,
+            default=0.0,
+            show_default=True,
+            help="Forecast error of the fleet's hourly participation, likewise.",
+        ),
+        click.option(
             "--seed",
             type=click.IntRange(min=0),
             default=0,
@@ -91,6 +106,7 @@ def scenario_options(func: Callable[..., Any]) -> Callable[..., Any]:
 def build_scenario(kw: dict[str, Any]) -> Any:
     from v2gctl.hubs import parse_hub_buses
     from v2gctl.simulation import Scenario
+    from v2gctl.uncertainty import check_noise
 
     return Scenario(
         feeder=kw.pop("feeder"),
@@ -103,6 +119,8 @@ def build_scenario(kw: dict[str, Any]) -> Any:
         ev_constraints=kw.pop("ev_constraints"),
         fleet=kw.pop("fleet"),
         seed=kw.pop("seed"),
+        load_noise=check_noise("--load-noise", kw.pop("load_noise")),
+        participation_noise=check_noise("--participation-noise", kw.pop("participation_noise")),
     )
 
 

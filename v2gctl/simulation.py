@@ -29,6 +29,7 @@ from v2gctl.multiday import MAX_DAYS
 from v2gctl.profiles import DayProfile, load_profile
 from v2gctl.resources import resolve_feeder
 from v2gctl.supply import HubSupply, make_supply
+from v2gctl.uncertainty import actual_day, check_noise
 
 #: Closed-loop iteration limit per hour (a safety net; convergence is by tolerance).
 MAX_INNER_ITERATIONS = 500
@@ -51,6 +52,10 @@ class Scenario:
     fleet: str = "default"
     seed: int = 0
     load_scale: float = 1.0
+    #: Forecast error of the hourly λ and of the fleet's participation (relative standard
+    #: deviations; :mod:`v2gctl.uncertainty`): the day run is drawn around the profile.
+    load_noise: float = 0.0
+    participation_noise: float = 0.0
 
     def as_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -100,7 +105,10 @@ class DaySimulator:
             if not 0 < scenario.load_scale <= 10:
                 raise ConfigError(f"load scale {scenario.load_scale} must be in (0, 10]")
             profile = profile.scaled(scenario.load_scale)
+        #: The nominal day: the forecast controllers see (the actual day: :meth:`actual_day`).
         self.profile: DayProfile = profile
+        check_noise("load noise", scenario.load_noise)
+        check_noise("participation noise", scenario.participation_noise)
         self.engine = FeederEngine(self.feeder_path, regulators=scenario.regulators)
         self.hubs: tuple[Hub, ...] = connect_hubs(
             self.engine,
@@ -134,8 +142,21 @@ class DaySimulator:
             hub_vminpu=self.scenario.hub_vminpu,
             regulators=self.scenario.regulators,
             fleet=str(self.scenario.fleet),
-            extras=dict(extras or {}),
+            # The true day for a seed: for the clairvoyant oracle only (a bound, not a
+            # controller anyone can deploy); every other controller plans on ``profile``.
+            extras={"actual_day": self.actual_day, **(extras or {})},
         )
+
+    def actual_day(self, seed: int | None = None) -> DayProfile:
+        """The day that happens with ``seed`` (the scenario's): the profile with the
+        scenario's forecast error drawn in (itself without noise)."""
+        s = self.scenario
+        seed = s.seed if seed is None else seed
+        key = (seed, s.load_noise, s.participation_noise)
+        if getattr(self, "_actual_key", None) != key:
+            self._actual = actual_day(self.profile, seed, s.load_noise, s.participation_noise)
+            self._actual_key = key
+        return self._actual
 
     def make_controller(self, name: str, options: Mapping[str, str] | None = None) -> Controller:
         """Load a controller by registry name (or ``module:Class``) and build it."""
@@ -161,7 +182,8 @@ class DaySimulator:
         """
         seed = self.scenario.seed
         controller.reset(seed)
-        engine, supply, profile, n_hubs = self.engine, self.supply, self.profile, len(self.hubs)
+        engine, supply, n_hubs = self.engine, self.supply, len(self.hubs)
+        profile = self.actual_day()
         if next_day:
             supply.next_day()
         else:
@@ -217,6 +239,9 @@ class DaySimulator:
             "q_req_kvar": actions[:, :, 1] * self.q_max,
         }
         per_hub.update(supply.hourly_columns())
+        if profile is not self.profile:  # the hours as they happened, not as forecast
+            per_hub["load_multiplier"] = np.repeat(profile.load_multiplier[:, None], n_hubs, 1)
+            per_hub["participation"] = np.repeat(profile.participation[:, None], n_hubs, 1)
         return self._result(controller, name, per_hub, iterations, settled, volts)
 
     def run_days(self, controller: Controller, days: int, *, name: str = "") -> list[DayResult]:
@@ -321,6 +346,9 @@ class DaySimulator:
         node_names = self.engine.node_names
         n_hubs = len(self.hubs)
         columns: dict[str, Any] = dict(self._scenario_columns)
+        for key in ("load_multiplier", "participation"):
+            if key in per_hub:
+                columns[key] = per_hub.pop(key).reshape(-1)
         for key in _COLUMN_ORDER:
             if key in per_hub:
                 columns[key] = per_hub[key].reshape(-1)
@@ -337,6 +365,8 @@ class DaySimulator:
         summary["grid_energy_injected_kwh"] = round(float(np.maximum(grid_p, 0.0).sum()), 6)
         summary["grid_energy_absorbed_kwh"] = round(float(np.maximum(-grid_p, 0.0).sum()), 6)
         summary["unsettled_hours"] = len(settled) - int(np.count_nonzero(settled))
+        summary["load_noise"] = self.scenario.load_noise
+        summary["participation_noise"] = self.scenario.participation_noise
         label = name or type(controller).__name__
         return DayResult(self.scenario, label, columns, volts, node_names, summary)
 

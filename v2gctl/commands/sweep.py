@@ -20,6 +20,8 @@ _FIXED_OPTIONS = {
     "hub_vminpu": "hub_vminpu",
     "regulators": "regulators",
     "fleet": "fleet",
+    "load_noise": "load_noise",
+    "participation_noise": "participation_noise",
 }
 
 

@@ -44,6 +44,8 @@ FIXED: dict[str, Any] = {
     "hub_vminpu": 0.9,
     "regulators": False,
     "fleet": "default",
+    "load_noise": 0.0,
+    "participation_noise": 0.0,
 }
 SECTIONS = ("grid", "scenario", "options")
 #: Fleet sizes (EVs per hub) accepted, as in the fleet file's ``fleet.evs_per_hub``.
@@ -254,6 +256,12 @@ _AXIS_PARSERS: dict[str, Callable[[str, object], tuple[Any, ...]]] = {
 # -- the fixed scenario fields and controller options ---------------------------------------------
 def _fixed_value(where: str, key: str, value: object) -> Any:
     default = FIXED[key]
+    if key in ("load_noise", "participation_noise"):
+        from v2gctl.uncertainty import check_noise
+
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise _fail(where, value, "give a number in [0, 1)")
+        return check_noise(where, value)
     if isinstance(default, bool):
         if not isinstance(value, bool):
             raise _fail(where, value, "use true or false")
@@ -368,6 +376,8 @@ def validate_grid(grid: SweepGrid) -> None:
     from v2gctl.resources import resolve_feeder
 
     where = grid.source
+    for key in ("load_noise", "participation_noise"):
+        grid.fixed[key] = _fixed_value(f"{where}: --{key.replace('_', '-')}", key, grid.fixed[key])
     for name in grid.profiles:
         _checked(where, "profiles", load_profile, name)
     feeder = _checked(where, "feeder", resolve_feeder, grid.fixed["feeder"])

@@ -48,6 +48,8 @@ FACTORS = (
     "fleet",
     "fleet_size",
     "load_scale",
+    "load_noise",
+    "participation_noise",
 )
 #: Summary keys averaged over seeds (those a run has: battery figures need EV constraints).
 METRICS = (

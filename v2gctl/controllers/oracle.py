@@ -9,6 +9,15 @@ Objective, lexicographic, on the paper's table: first the fewest violation hours
 feeder mean below 0.95 pu), then the highest minimum of the hourly means, then the least
 battery energy; no node is pushed above 1.05 pu. With EV constraints the energy over the day
 is spent where it removes the most violation hours, and what is left lifts the worst hours.
+
+It may charge the EVs (``charge=yes``, the default) in hours that are in the band without the
+hubs, keeping them there: the day is planned with and without charging and the better plan
+kept, so charging never costs a violation hour.
+
+With forecast error (``--load-noise``, ``--participation-noise``) the oracle plans the day
+that actually happens: it alone reads ``context.extras["actual_day"]`` (seed -> the actual
+:class:`~v2gctl.profiles.DayProfile`), which the simulator provides so that the bound stays a
+bound. Every deployable controller plans on ``context.profile``, the forecast.
 """
 
 from __future__ import annotations
@@ -31,6 +40,17 @@ from v2gctl.supply import HubSupply, make_supply
 SYNC_TOL = 1e-6
 
 
+def parse_switch(owner: str, key: str, text: str) -> bool:
+    """A yes/no controller option."""
+    value = SWITCH.get(text.strip().lower())
+    if value is None:
+        raise ConfigError(f"{owner} option {key}={text!r} is not valid; valid: yes, no")
+    return value
+
+
+SWITCH = {"yes": True, "true": True, "on": True, "no": False, "false": False, "off": False}
+
+
 def _number(key: str, text: str, low: float, high: float) -> float:
     try:
         value = float(text)
@@ -51,9 +71,10 @@ class Oracle(Controller):
         objective: ``table`` (default: fewest violation hours, then the highest minimum
             hourly mean, then the least energy) or ``hours`` (fewest violation hours, then
             the least energy).
+        charge: ``yes`` (default) or ``no``: whether the EV plan may charge the fleet.
     """
 
-    OPTIONS: ClassVar[tuple[str, ...]] = ("threshold", "margin", "v_max", "objective")
+    OPTIONS: ClassVar[tuple[str, ...]] = ("threshold", "margin", "v_max", "objective", "charge")
     description = "optimal dispatch with perfect knowledge of the day (SLP on OpenDSS; upper bound)"
 
     def __init__(self, context: ControllerContext, **options: str) -> None:
@@ -72,6 +93,7 @@ class Oracle(Controller):
                 f"oracle option objective={self.objective!r} is not valid; "
                 f"valid: {', '.join(OBJECTIVES)}"
             )
+        self.charge = parse_switch("oracle", "charge", options.get("charge", "yes"))
         self.p_max = np.array([h.p_max_kw for h in context.hubs], dtype=float)
         self.q_max = np.array([h.q_max_kvar for h in context.hubs], dtype=float)
         self._engine: Any = None
@@ -92,14 +114,19 @@ class Oracle(Controller):
         ctx = self.context
         return make_supply(ctx.hubs, ctx.fleet if ctx.ev_constraints else None, seed=seed)
 
-    def planner(self, seed: int) -> Any:
+    def day(self, seed: int) -> Any:
+        """The day the oracle plans: the actual one when the simulator tells it."""
+        actual = self.context.extras.get("actual_day")
+        return actual(seed) if callable(actual) else self.context.profile
+
+    def planner(self, seed: int, *, charge: bool = False) -> Any:
         from v2gctl.optimal.plan import DayPlanner
 
         if self._engine is None:
             self._engine = self._make_engine()
         return DayPlanner(
             self._engine,
-            self.context.profile,  # type: ignore[arg-type]
+            self.day(seed),
             self.p_max,
             self.q_max,
             lambda: self._make_supply(seed),
@@ -107,13 +134,24 @@ class Oracle(Controller):
             margin=self.margin,
             v_max=self.v_max,
             objective=self.objective,
+            charge=charge,
         )
+
+    def _best_plan(self, seed: int) -> Any:
+        """The day's plan; with charging allowed, the better of with and without."""
+        plan = self.planner(seed).plan()
+        if not (self.charge and self.context.ev_constraints):
+            return plan
+        charged = self.planner(seed, charge=True).plan()
+        hours = list(range(len(plan.means)))
+        key = (self.threshold, self.objective, hours)
+        return charged if charged.score(*key) <= plan.score(*key) else plan
 
     def reset(self, seed: int | None = None) -> None:
         """Plan the day (once per seed)."""
         seed = self.context.seed if seed is None else int(seed)
         if seed not in self._plans:
-            self._plans[seed] = self.planner(seed).plan()
+            self._plans[seed] = self._best_plan(seed)
         self.plan = self._plans[seed]
         self._seed = seed
 

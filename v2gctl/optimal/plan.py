@@ -20,6 +20,16 @@ allocation and SOC model the simulator uses:
 2. water level: a common floor ``L`` under every active hour (``hours``: under the unfixed
    hours only) is raised by bisection as long as every fixed hour stays fixed.
 
+Charging (``charge=True``, EV days): in an active hour that is in the band without the hubs
+and needs no lift, the plan charges the plugged-in EVs as hard as the hour allows while its
+mean stays at or above its target (:meth:`DayPlanner.charge`): energy taken where it costs no
+violation hour, for the hours that need it. ``hour_kwh=K`` prices a violation hour at K kWh of
+battery energy: the greedy step then keeps an hour only if fixing it costs at most K more
+kWh, and nothing is spent lifting hours that stay violated.
+
+``first_hour`` plans the rest of a day (a receding-horizon controller's view): the supply
+factory then gives the state at that hour and earlier hours are left alone.
+
 Greedy and bisection are heuristics on a problem with integer hours: the plan is an upper
 reference that no controller in this package beats, not a proven global optimum.
 """
@@ -48,6 +58,8 @@ LEVEL_STEPS = 10
 LEVEL_MARGIN = 5e-5
 #: A target no hour reaches: the SLP then maximises the hourly mean (within the node caps).
 MAXIMISE = 2.0
+#: Tries of a charge share (each one OpenDSS solve).
+CHARGE_STEPS = 6
 #: ``table``: fewest violation hours, then the highest hourly-mean minimum, then the least
 #: energy; ``hours``: fewest violation hours, then the least energy.
 OBJECTIVES = ("table", "hours")
@@ -70,6 +82,13 @@ class DayPlan:
 
     def fixed(self, threshold: float) -> set[int]:
         return {h for h in self.targets if self.means[h] >= threshold + FIXED_SLACK}
+
+    def score(self, threshold: float, objective: str, hours: Sequence[int]) -> tuple:
+        """Smaller is better: violation hours among ``hours``, then (``table``) the lowest
+        mean negated, then the energy."""
+        means = self.means[list(hours)]
+        worst = -float(means.min()) if objective == "table" else 0.0
+        return (int(np.sum(means < threshold)), worst, self.cost_kwh)
 
 
 def hour_limits(supply: HubSupply, p_max: np.ndarray, q_max: np.ndarray) -> HourLimits:
@@ -113,6 +132,9 @@ class DayPlanner:
         margin: how far above the threshold the SLP aims (pu).
         v_max: the upper voltage limit of every node (1.05 pu).
         objective: one of :data:`OBJECTIVES`.
+        charge: charge the EVs in hours that are in the band without help (EV days).
+        hour_kwh: the battery kWh one violation hour is worth (``None``: any number).
+        first_hour: the first hour the plan may act in (earlier hours stay idle).
     """
 
     def __init__(
@@ -127,6 +149,9 @@ class DayPlanner:
         margin: float = 3e-4,
         v_max: float = 1.05,
         objective: str = "table",
+        charge: bool = False,
+        hour_kwh: float | None = None,
+        first_hour: int = 0,
     ) -> None:
         self.engine = engine
         self.profile = profile
@@ -134,16 +159,20 @@ class DayPlanner:
         self.make_supply = make_supply
         self.threshold, self.target, self.v_max = threshold, threshold + margin, v_max
         self.objective = objective
-        self.active = [h for h in profile.hours if profile.v2g_active[h]]
-        self._idle: dict[int, np.ndarray] = {}
+        self.charge_hours, self.hour_kwh = charge, hour_kwh
+        self.first_hour = first_hour
+        self.active = [h for h in profile.hours if profile.v2g_active[h] and h >= first_hour]
+        self._idle: dict[tuple[int, float], np.ndarray] = {}
         self._warm: dict[int, np.ndarray] = {}
         self.simulations = 0
 
     def idle_voltages(self, hour: int) -> np.ndarray:
-        if hour not in self._idle:
-            self.engine.set_load_multiplier(float(self.profile.load_multiplier[hour]))
-            self._idle[hour] = solve_at(self.engine, np.zeros(2 * len(self.p_max)))
-        return self._idle[hour]
+        lam = float(self.profile.load_multiplier[hour])
+        key = (hour, lam)  # a re-planning controller may change an hour's λ
+        if key not in self._idle:
+            self.engine.set_load_multiplier(lam)
+            self._idle[key] = solve_at(self.engine, np.zeros(2 * len(self.p_max)))
+        return self._idle[key]
 
     def solve(self, hour: int, limits: HourLimits, target: float) -> np.ndarray:
         """The hour's SLP optimum (kW, kvar), warm-started from the last answer for the hour."""
@@ -186,7 +215,7 @@ class DayPlanner:
             )
             supply = copy.deepcopy(base.states[start])
         else:
-            start = 0
+            start = self.first_hour
             plan = DayPlan(
                 np.zeros((n_hours, n2)), np.zeros(n_hours), dict(targets), [None] * n_hours
             )
@@ -200,10 +229,14 @@ class DayPlanner:
             view = supply.view()
             plan.avail[hour] = None if view is None else np.array(view.p_discharge_avail_kw)
             x = np.zeros(n2)
-            if hour in self.active and hour in targets:
-                limits = hour_limits(supply, self.p_max, self.q_max)
-                x = self.solve(hour, limits, targets[hour])
             n = len(self.p_max)
+            if hour in self.active and hour in targets:
+                floor = max(targets[hour], self.target)
+                if self.charge_hours and view is not None and self._in_band(hour, floor):
+                    x = self.charge(hour, supply, floor)
+                else:
+                    limits = hour_limits(supply, self.p_max, self.q_max)
+                    x = self.solve(hour, limits, targets[hour])
             dispatch = supply.limit(x[:n], x[n:])
             x = np.concatenate([dispatch.p_kw, dispatch.q_kvar])
             plan.x[hour] = x
@@ -214,6 +247,33 @@ class DayPlanner:
             supply.commit(dispatch, 1.0)
         plan.cost_kwh = float(supply.summary().get("energy_discharged_kwh", 0.0))
         return plan
+
+    def _in_band(self, hour: int, floor: float) -> bool:
+        """Whether the hour's idle mean is above ``floor`` (with room to charge)."""
+        return float(self.idle_voltages(hour).mean()) >= floor + 2 * FIXED_SLACK
+
+    def charge(self, hour: int, supply: HubSupply, floor: float) -> np.ndarray:
+        """The hardest charge (kW < 0; no vars) that keeps the hour's mean above ``floor``.
+
+        The full charge the supply allows first; else a share of it, from the line between
+        the idle and the full-charge mean, shrunk until OpenDSS confirms it.
+        """
+        n = len(self.p_max)
+        full = supply.limit(-self.p_max, np.zeros(n)).p_kw
+        if not full.any():
+            return np.zeros(2 * n)
+        self.engine.set_load_multiplier(float(self.profile.load_multiplier[hour]))
+        m0 = float(self.idle_voltages(hour).mean())
+        want = floor + FIXED_SLACK
+        share = 1.0
+        for _ in range(CHARGE_STEPS):
+            x = np.concatenate([share * full, np.zeros(n)])
+            m = float(solve_at(self.engine, x).mean())
+            if m >= want:
+                return x
+            # Linear in the charge between idle (m0 at 0) and here (m at share).
+            share *= 0.98 * (m0 - want) / max(m0 - m, 1e-12)
+        return np.zeros(2 * n)
 
     # -- planning ------------------------------------------------------------------------
     def plan(self) -> DayPlan:
@@ -259,12 +319,18 @@ class DayPlanner:
             trial = sorted([*fixed, hour])
             targets = dict.fromkeys([*easy, *trial], self.target)
             got = self.simulate(targets, base=plan, start=hour, required=trial)
-            if got is not None:
+            if got is not None and self._worth(got, plan):
                 fixed, plan = trial, got
+        if self.hour_kwh is not None:  # a lift that fixes no hour is not worth its energy
+            return plan
         if self.objective == "hours":
             rest = [h for h in hard if h not in fixed]
             return self._water_level(plan, easy + fixed, rest, self.threshold) if rest else plan
         return self._water_level(plan, easy + fixed, [], self._inactive_floor())
+
+    def _worth(self, got: DayPlan, plan: DayPlan) -> bool:
+        """Whether one more fixed hour is worth its extra energy (``hour_kwh``)."""
+        return self.hour_kwh is None or got.cost_kwh - plan.cost_kwh <= self.hour_kwh
 
     def _water_level(
         self, plan: DayPlan, fixed: list[int], rest: list[int], ceiling: float

@@ -22,6 +22,7 @@ bound. Every deployable controller plans on ``context.profile``, the forecast.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import numpy as np
@@ -51,14 +52,32 @@ def parse_switch(owner: str, key: str, text: str) -> bool:
 SWITCH = {"yes": True, "true": True, "on": True, "no": False, "false": False, "off": False}
 
 
-def _number(key: str, text: str, low: float, high: float) -> float:
+def parse_number(key: str, text: str, low: float, high: float, owner: str = "oracle") -> float:
+    """A numeric controller option within [low, high]."""
     try:
         value = float(text)
     except ValueError:
         value = float("nan")
     if not low <= value <= high:
-        raise ConfigError(f"oracle option {key}={text!r} must be a number in [{low:g}, {high:g}]")
+        raise ConfigError(f"{owner} option {key}={text!r} must be a number in [{low:g}, {high:g}]")
     return value
+
+
+def normalised(x: np.ndarray, p_max: np.ndarray, q_max: np.ndarray) -> np.ndarray:
+    """Setpoints ``[P_1..P_n, Q_1..Q_n]`` (kW, kvar) as the (n, 2) action in [-1, 1]."""
+    n = len(p_max)
+    a_p = np.divide(x[:n], p_max, out=np.zeros(n), where=p_max > 0)
+    a_q = np.divide(x[n:], q_max, out=np.zeros(n), where=q_max > 0)
+    return np.clip(np.column_stack([a_p, a_q]), -1.0, 1.0)
+
+
+def parse_band(owner: str, options: Mapping[str, str]) -> tuple[float, float, float]:
+    """The ``threshold``, ``margin`` and ``v_max`` options (pu) of a planning controller."""
+    return (
+        parse_number("threshold", options.get("threshold", "0.95"), 0.5, 1.2, owner),
+        parse_number("margin", options.get("margin", "3e-4"), 0.0, 0.05, owner),
+        parse_number("v_max", options.get("v_max", "1.05"), 1.0, 1.5, owner),
+    )
 
 
 class Oracle(Controller):
@@ -82,9 +101,7 @@ class Oracle(Controller):
         raise_unknown_options(type(self).__name__, options, self.OPTIONS)
         if context.profile is None:
             raise ConfigError("the oracle needs the day's profile in its context")
-        self.threshold = _number("threshold", options.get("threshold", "0.95"), 0.5, 1.2)
-        self.margin = _number("margin", options.get("margin", "3e-4"), 0.0, 0.05)
-        self.v_max = _number("v_max", options.get("v_max", "1.05"), 1.0, 1.5)
+        self.threshold, self.margin, self.v_max = parse_band("oracle", options)
         from v2gctl.optimal.plan import OBJECTIVES
 
         self.objective = options.get("objective", OBJECTIVES[0])
@@ -102,14 +119,6 @@ class Oracle(Controller):
         #: Hours re-solved because the observed fleet differed from the planned one.
         self.resolved_hours = 0
 
-    def _make_engine(self) -> Any:
-        from v2gctl.engine import FeederEngine, HubModel
-
-        ctx = self.context
-        engine = FeederEngine(ctx.feeder, regulators=ctx.regulators)
-        engine.add_hubs(ctx.hub_buses, HubModel(vminpu=ctx.hub_vminpu))
-        return engine
-
     def _make_supply(self, seed: int) -> HubSupply:
         ctx = self.context
         return make_supply(ctx.hubs, ctx.fleet if ctx.ev_constraints else None, seed=seed)
@@ -123,7 +132,9 @@ class Oracle(Controller):
         from v2gctl.optimal.plan import DayPlanner
 
         if self._engine is None:
-            self._engine = self._make_engine()
+            from v2gctl.optimal.forecast import planning_engine
+
+            self._engine = planning_engine(self.context)
         return DayPlanner(
             self._engine,
             self.day(seed),
@@ -166,10 +177,7 @@ class Oracle(Controller):
             seen = np.asarray(fleet.p_discharge_avail_kw, dtype=float)
             if np.any(np.abs(seen - planned) > SYNC_TOL * (1.0 + np.abs(planned))):
                 x = self._resolve(observation)
-        n = len(self.p_max)
-        a_p = np.divide(x[:n], self.p_max, out=np.zeros(n), where=self.p_max > 0)
-        a_q = np.divide(x[n:], self.q_max, out=np.zeros(n), where=self.q_max > 0)
-        return np.clip(np.column_stack([a_p, a_q]), -1.0, 1.0)
+        return normalised(x, self.p_max, self.q_max)
 
     def _resolve(self, observation: Observation) -> np.ndarray:
         """The hour's optimum on the fleet as observed (the plan no longer matches it)."""

@@ -166,6 +166,15 @@ class DayPlanner:
         self._warm: dict[int, np.ndarray] = {}
         self.simulations = 0
 
+    def restart(
+        self, profile: DayProfile, make_supply: Callable[[], HubSupply], first_hour: int
+    ) -> None:
+        """Plan again from ``first_hour`` on a new forecast and supply state, keeping what
+        this planner learnt (idle solves, each hour's last optimum as a warm start)."""
+        self.profile, self.make_supply, self.first_hour = profile, make_supply, first_hour
+        self.active = [h for h in profile.hours if profile.v2g_active[h] and h >= first_hour]
+        self.simulations = 0
+
     def idle_voltages(self, hour: int) -> np.ndarray:
         lam = float(self.profile.load_multiplier[hour])
         key = (hour, lam)  # a re-planning controller may change an hour's λ

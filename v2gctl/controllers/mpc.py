@@ -35,6 +35,9 @@ from v2gctl.errors import ConfigError
 
 #: Objectives of ``objective=`` (``hour_kwh=K`` prices hours instead).
 OBJECTIVES = ("hours",)
+#: Water-level bisection steps per plan (the oracle's 10 resolve the level to 1e-4 pu; the
+#: level only ranks days by their Min, and a plan is made every hour).
+LEVEL_STEPS = 6
 #: The largest price of a violation hour accepted, kWh.
 MAX_HOUR_KWH = 1e6
 
@@ -140,5 +143,8 @@ class MPC(Controller):
                 objective="hours",
                 charge=self.charge,
                 hour_kwh=self.hour_kwh,
+                first_hour_only=True,
+                level_steps=LEVEL_STEPS,
+                protect_fixed=True,
             )
         return self._planner

@@ -135,6 +135,11 @@ class DayPlanner:
         charge: charge the EVs in hours that are in the band without help (EV days).
         hour_kwh: the battery kWh one violation hour is worth (``None``: any number).
         first_hour: the first hour the plan may act in (earlier hours stay idle).
+        first_hour_only: only the first hour's setpoints will be used (a receding-horizon
+            controller): work that cannot change them is skipped.
+        level_steps: bisection steps of the water level.
+        protect_fixed: lift unfixed hours only once no fixed hour lies ahead (a plan on a
+            forecast cannot count on the energy its fixed hours were planned to leave).
     """
 
     def __init__(
@@ -152,6 +157,9 @@ class DayPlanner:
         charge: bool = False,
         hour_kwh: float | None = None,
         first_hour: int = 0,
+        first_hour_only: bool = False,
+        level_steps: int = LEVEL_STEPS,
+        protect_fixed: bool = False,
     ) -> None:
         self.engine = engine
         self.profile = profile
@@ -160,7 +168,8 @@ class DayPlanner:
         self.threshold, self.target, self.v_max = threshold, threshold + margin, v_max
         self.objective = objective
         self.charge_hours, self.hour_kwh = charge, hour_kwh
-        self.first_hour = first_hour
+        self.first_hour, self.first_hour_only = first_hour, first_hour_only
+        self.level_steps, self.protect_fixed = level_steps, protect_fixed
         self.active = [h for h in profile.hours if profile.v2g_active[h] and h >= first_hour]
         self._idle: dict[tuple[int, float], np.ndarray] = {}
         self._warm: dict[int, np.ndarray] = {}
@@ -334,6 +343,10 @@ class DayPlanner:
             return plan
         if self.objective == "hours":
             rest = [h for h in hard if h not in fixed]
+            if self.first_hour_only and self.first_hour not in rest:
+                return plan  # the water level re-plans from min(rest) on: after the first hour
+            if self.protect_fixed and any(h > min(rest, default=0) for h in fixed):
+                return plan
             return self._water_level(plan, easy + fixed, rest, self.threshold) if rest else plan
         return self._water_level(plan, easy + fixed, [], self._inactive_floor())
 
@@ -351,7 +364,7 @@ class DayPlanner:
         start = min(lifted)
         required = [h for h in fixed if h >= start]
         best = plan
-        for _ in range(LEVEL_STEPS):
+        for _ in range(self.level_steps):
             level = 0.5 * (lo + hi)
             floor = level + LEVEL_MARGIN
             targets = {h: (max(self.target, floor) if rest == [] else self.target) for h in fixed}

@@ -1,0 +1,233 @@
+"""docs/fleet-aware.md and docs/fleet-aware.png: every controller on the four EV rows under
+forecast error, through the sweep machinery (resumable: rerun to finish or extend a sweep).
+
+Run from the repo root::
+
+    python docs/fleet_aware_table.py --seeds 0-19 --noise 0,0.05,0.1 --workers 2
+
+Each task is one day (:class:`v2gctl.sweep.tasks.SweepTask`); the finished ones are kept in
+``--folder`` (``tasks.jsonl``), so a second run only adds what is missing. ``--curve-noise``
+is the noise level of the figure and of the ``hour_kwh`` curve of ``mpc``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import math
+from pathlib import Path
+
+from v2gctl.simulation import Scenario
+from v2gctl.sweep.executors import make_executor
+from v2gctl.sweep.grid import parse_seeds
+from v2gctl.sweep.results import confidence_half_width, load_sweep
+from v2gctl.sweep.runner import run_sweep
+from v2gctl.sweep.tasks import SweepTask
+
+FIVE = ("890", "844", "832", "830", "860")
+ROWS = [(("890",), "mild"), (("890",), "aggressive"), (FIVE, "mild"), (FIVE, "aggressive")]
+#: (label, controller, options); ``sac policy=day`` exists for hub 890 only.
+CONTROLLERS = [
+    ("none", "none", {}),
+    ("droop", "droop", {}),
+    ("droop-coord", "droop-coord", {}),
+    ("sac", "sac", {}),
+    ("sac policy=day", "sac", {"policy": "day"}),
+    ("mpc", "mpc", {}),
+    ("oracle", "oracle", {}),
+]
+DOC, FIGURE = Path("docs/fleet-aware.md"), Path("docs/fleet-aware.png")
+
+
+def label(controller: str, options: dict) -> str:
+    return " ".join([controller, *(f"{k}={v}" for k, v in sorted(options.items()))])
+
+
+def tasks(
+    seeds: dict[float, list[int]], noises: list[float], curve_noise: float, kwh: list[str]
+) -> list:
+    out = []
+    for hubs, profile in ROWS:
+        for noise in noises:
+            runs = [(c, o) for _, c, o in CONTROLLERS if not (o and len(hubs) > 1)]
+            if noise == curve_noise:
+                runs += [("mpc", {"hour_kwh": k}) for k in kwh]
+            for seed in seeds[noise]:
+                scenario = Scenario(hubs=hubs, profile=profile, seed=seed, load_noise=noise)
+                out += [SweepTask(scenario, c, tuple(sorted(o.items()))) for c, o in runs]
+    return out
+
+
+def stats(values: list[float]) -> tuple[float, float]:
+    mean = sum(values) / len(values)
+    return mean, confidence_half_width(values) if len(values) > 1 else math.nan
+
+
+def collect(folder: Path) -> dict:
+    """(hubs, profile, noise, label) -> metric -> list over seeds."""
+    frame = load_sweep(folder)
+    frame = frame[frame["status"] == "ok"]
+    out: dict = {}
+    for _, r in frame.iterrows():
+        opts = json.loads(r["options"]) if r["options"] else {}
+        key = (r["hubs"], r["profile"], float(r["load_noise"]), label(r["controller"], opts))
+        cell = out.setdefault(key, {})
+        for m in ("violation_hours", "min", "energy_discharged_kwh", "end_mean_soc", "seed"):
+            cell.setdefault(m, []).append(float(r[m]))
+    return out
+
+
+def fmt(values: list[float], digits: int) -> str:
+    mean, half = stats(values)
+    return f"{mean:.{digits}f}" + ("" if math.isnan(half) else f" ± {half:.{digits}f}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", default="0-19")
+    parser.add_argument("--noise", default="0,0.05,0.1")
+    parser.add_argument(
+        "--seeds-for",
+        action="append",
+        default=[],
+        metavar="NOISE=SEEDS",
+        help="Other seeds at one noise level, e.g. 0.1=0-2 (CPU-bound runs).",
+    )
+    parser.add_argument("--curve-noise", type=float, default=0.05)
+    parser.add_argument("--hour-kwh", default="100,300,1000")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--folder", default="v2gctl-runs/fleet-aware")
+    parser.add_argument("--report-only", action="store_true", help="Write the doc from the folder.")
+    args = parser.parse_args()
+    noises = [float(x) for x in args.noise.split(",")]
+    seeds = {noise: list(parse_seeds("--seeds", args.seeds)) for noise in noises}
+    for item in args.seeds_for:
+        noise, _, given = item.partition("=")
+        seeds[float(noise)] = list(parse_seeds("--seeds-for", given))
+    kwh = args.hour_kwh.split(",")
+    folder = Path(args.folder)
+    if not args.report_only:
+        folder.mkdir(parents=True, exist_ok=True)
+        todo = tasks(seeds, noises, args.curve_noise, kwh)
+        runner = make_executor("local", args.workers)
+        with runner if hasattr(runner, "__enter__") else contextlib.nullcontext(runner):
+            run_sweep(todo, folder, runner)
+    write_doc(collect(folder), args, seeds, noises, kwh)
+
+
+def _seed_counts(data: dict, noise: float) -> str:
+    counts = {len(v["seed"]) for k, v in data.items() if k[2] == noise}
+    return ", ".join(str(c) for c in sorted(counts))
+
+
+def write_doc(data: dict, args: argparse.Namespace, seeds: list, noises: list, kwh: list) -> None:
+    lines = [
+        "# Fleet-aware control under EV constraints and forecast error",
+        "",
+        "Generated by `python docs/fleet_aware_table.py "
+        f"--seeds {args.seeds} --noise {args.noise} --curve-noise {args.curve_noise} "
+        f"--hour-kwh {args.hour_kwh}"
+        + "".join(f" --seeds-for {x}" for x in args.seeds_for)
+        + "` (do not edit by hand). EV constraints on, the default "
+        "fleet, fleet seeds as listed; `--load-noise` σ draws the actual hourly λ as "
+        "nominal·max(0, 1 + σ·ε), ε standard normal clipped to ±3 (`v2gctl/uncertainty.py`). "
+        "Every controller but the oracle sees only the nominal profile (the forecast); the "
+        "oracle plans the actual day and the fleet's seed: it is a bound, not a controller.",
+        "",
+        "Cells: mean ± 95 % confidence half-width over the seeds (Student t). Viol. h: hours "
+        "with the feeder mean below 0.95 pu; Min: the lowest hourly feeder mean (pu); kWh: "
+        "battery energy discharged; SOC: the fleet's mean SOC at the end of the day.",
+        "",
+    ]
+    for noise in noises:
+        lines += [f"## Load noise {noise:g} (seeds per cell: {_seed_counts(data, noise)})", ""]
+        lines += ["| hubs | profile | controller | viol. h | Min | kWh | end SOC |"]
+        lines += ["|---|---|---|---|---|---|---|"]
+        for hubs, profile in ROWS:
+            key_hubs = ",".join(hubs)
+            names = [k[3] for k in data if k[:3] == (key_hubs, profile, noise)]
+            order = [label(c, o) for _, c, o in CONTROLLERS]
+            for name in sorted(names, key=lambda n: (order.index(n) if n in order else 99, n)):
+                c = data[(key_hubs, profile, noise, name)]
+                lines.append(
+                    f"| {'five' if len(hubs) > 1 else key_hubs} | {profile} | {name} | "
+                    f"{fmt(c['violation_hours'], 2)} | {fmt(c['min'], 4)} | "
+                    f"{fmt(c['energy_discharged_kwh'], 0)} | {fmt(c['end_mean_soc'], 3)} |"
+                )
+        lines.append("")
+    lines += checks(data, noises, args.curve_noise, kwh)
+    lines += ["", f"![violation hours against battery energy]({FIGURE.name})", ""]
+    DOC.write_text("\n".join(lines), encoding="utf-8")
+    figure(data, args.curve_noise, kwh)
+    print(f"wrote {DOC} and {FIGURE}")
+
+
+def _mean(data: dict, key: tuple, metric: str) -> float:
+    return stats(data[key][metric])[0] if key in data else math.nan
+
+
+def checks(data: dict, noises: list, curve_noise: float, kwh: list) -> list[str]:
+    """The issue's done-when comparisons, measured on this table."""
+    out = ["## Checks (issue #13)", ""]
+    for hubs, profile in ROWS:
+        h = ",".join(hubs)
+        name = f"{'five hubs' if len(hubs) > 1 else h}, {profile}"
+        for noise in noises:
+            mpc = _mean(data, (h, profile, noise, "mpc"), "violation_hours")
+            droop = _mean(data, (h, profile, noise, "droop"), "violation_hours")
+            oracle = _mean(data, (h, profile, noise, "oracle"), "violation_hours")
+            slack = 0.5 if noise == 0 else 1.0
+            ok = mpc <= droop and mpc <= oracle + slack
+            out.append(
+                f"- {name}, noise {noise:g}: mpc {mpc:.2f} h, droop {droop:.2f} h, oracle "
+                f"{oracle:.2f} h: mpc ≤ droop and ≤ oracle + {slack:g}: "
+                f"{'met' if ok else 'NOT met'}"
+            )
+        d_h = _mean(data, (h, profile, curve_noise, "droop"), "violation_hours")
+        d_e = _mean(data, (h, profile, curve_noise, "droop"), "energy_discharged_kwh")
+        found = []
+        for k in ["", *kwh]:
+            lab = "mpc" + (f" hour_kwh={k}" if k else "")
+            m_h = _mean(data, (h, profile, curve_noise, lab), "violation_hours")
+            m_e = _mean(data, (h, profile, curve_noise, lab), "energy_discharged_kwh")
+            if m_h <= d_h and m_e <= 0.8 * d_e:
+                found.append(f"{lab} ({m_h:.2f} h, {m_e / d_e:.2f}× droop's kWh)")
+        out.append(
+            f"- {name}, noise {curve_noise:g}, ≤ droop's hours at ≤ 0.8× droop's energy: "
+            + ("; ".join(found) if found else "NOT met")
+        )
+    return out
+
+
+def figure(data: dict, noise: float, kwh: list) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 2, figsize=(10, 8))
+    for ax, (hubs, profile) in zip(axes.flat, ROWS, strict=True):
+        h = ",".join(hubs)
+        for name, c, o in CONTROLLERS:
+            key = (h, profile, noise, label(c, o))
+            if key in data:
+                x = _mean(data, key, "energy_discharged_kwh")
+                y = _mean(data, key, "violation_hours")
+                ax.plot(x, y, "o")
+                ax.annotate(name, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8)
+        curve = [(h, profile, noise, f"mpc hour_kwh={k}") for k in kwh]
+        curve = [k for k in curve if k in data] + [(h, profile, noise, "mpc")]
+        xs = [_mean(data, k, "energy_discharged_kwh") for k in curve if k in data]
+        ys = [_mean(data, k, "violation_hours") for k in curve if k in data]
+        ax.plot(xs, ys, "-", color="grey", label="mpc, hour_kwh " + ", ".join(kwh) + ", ∞")
+        ax.set_title(f"{'five hubs' if len(hubs) > 1 else h}, {profile}, load noise {noise:g}")
+        ax.set_xlabel("battery energy discharged (kWh)")
+        ax.set_ylabel("violation hours")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(FIGURE, dpi=110)
+
+
+if __name__ == "__main__":
+    main()

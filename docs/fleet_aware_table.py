@@ -48,12 +48,15 @@ def tasks(
     seeds: dict[float, list[int]], noises: list[float], curve_noise: float, kwh: list[str]
 ) -> list:
     out = []
-    for hubs, profile in ROWS:
-        for noise in noises:
-            runs = [(c, o) for _, c, o in CONTROLLERS if not (o and len(hubs) > 1)]
-            if noise == curve_noise:
-                runs += [("mpc", {"hour_kwh": k}) for k in kwh]
-            for seed in seeds[noise]:
+    # Seeds outermost: a run cut short still covers every row and noise level.
+    for seed in range(max(max(s) for s in seeds.values()) + 1):
+        for hubs, profile in ROWS:
+            for noise in noises:
+                if seed not in seeds[noise]:
+                    continue
+                runs = [(c, o) for _, c, o in CONTROLLERS if not (o and len(hubs) > 1)]
+                if noise == curve_noise:
+                    runs += [("mpc", {"hour_kwh": k}) for k in kwh]
                 scenario = Scenario(hubs=hubs, profile=profile, seed=seed, load_noise=noise)
                 out += [SweepTask(scenario, c, tuple(sorted(o.items()))) for c, o in runs]
     return out
@@ -95,7 +98,7 @@ def main() -> None:
         help="Other seeds at one noise level, e.g. 0.1=0-2 (CPU-bound runs).",
     )
     parser.add_argument("--curve-noise", type=float, default=0.05)
-    parser.add_argument("--hour-kwh", default="100,300,1000")
+    parser.add_argument("--hour-kwh", default="300,1000")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--folder", default="v2gctl-runs/fleet-aware")
     parser.add_argument("--report-only", action="store_true", help="Write the doc from the folder.")

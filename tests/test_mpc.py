@@ -1,0 +1,182 @@
+"""mpc: options, what it may know (not the seed, not the future), its stand-in fleet, and
+how it does against droop and the oracle."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from v2gctl.cli import main
+from v2gctl.controllers.base import Controller, Observation
+from v2gctl.errors import ConfigError
+from v2gctl.fleet import load_fleet
+from v2gctl.optimal.forecast import observed_participation, observed_supply
+from v2gctl.profiles import DayProfile, parse_profile
+from v2gctl.simulation import DaySimulator, Scenario
+
+
+class Recorder(Controller):
+    """Idle, but keeps every observation (what a controller is shown)."""
+
+    def __init__(self, context, **options):
+        super().__init__(context, **options)
+        self.seen: list[Observation] = []
+
+    def act(self, observation):
+        self.seen.append(observation)
+        return np.zeros((self.context.n_hubs, 2))
+
+
+@pytest.mark.parametrize(
+    "options, needle",
+    [
+        ({"hour_kwh": "-1"}, "hour_kwh='-1'"),
+        ({"hour_kwh": "lots"}, "hour_kwh='lots'"),
+        ({"objective": "nope"}, "objective='nope'"),
+        ({"charge": "maybe"}, "charge='maybe'"),
+        ({"horizon": "3"}, "no option 'horizon'"),
+    ],
+)
+def test_bad_options_are_config_errors(options, needle):
+    sim = DaySimulator(Scenario())
+    with pytest.raises(ConfigError, match=needle.replace("(", r"\(")):
+        sim.make_controller("mpc", options)
+
+
+@pytest.mark.parametrize("option", ["hour_kwh=-1", "objective=nope"])
+def test_bad_options_on_the_command_line_are_one_line_exit_2(option, tmp_path):
+    args = ["simulate", "--controller", "mpc", "--option", option, "--output", str(tmp_path / "o")]
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code == 2, result.output
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("v2gctl: error: mpc option"), result.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def _with_future(profile: DayProfile, after: int, factor: float) -> DayProfile:
+    lam = profile.load_multiplier.copy()
+    lam[after + 1 :] *= factor
+    return DayProfile("other", lam, profile.participation, profile.v2g_active, profile.source)
+
+
+def test_the_first_action_depends_only_on_the_forecast_and_the_past():
+    """Two actual days that agree up to the first V2G hour and differ after it (and two
+    fleet seeds in the context) give mpc the same first action; the oracle, which reads the
+    actual day, acts differently: the check can fail."""
+    sim = DaySimulator(Scenario(profile="aggressive"))
+    first = int(np.flatnonzero(sim.profile.v2g_active)[0])
+    day_a = sim.profile
+    day_b = _with_future(day_a, first, 0.3)  # a much lighter rest of the day
+    seen = []
+    for day in (day_a, day_b):
+        sim.actual_day = lambda seed=None, day=day: day  # type: ignore[method-assign]
+        recorder = Recorder(sim.context())
+        sim.run(recorder)
+        seen.append(recorder.seen[0])
+    obs_a, obs_b = seen
+    assert obs_a.hour == obs_b.hour == first
+    assert np.array_equal(obs_a.node_voltages_pu, obs_b.node_voltages_pu)  # the same past
+    actions = []
+    for day, seed, obs in ((day_a, 0, obs_a), (day_b, 99, obs_b)):
+        ctx = dataclasses.replace(sim.context(), seed=seed, extras={"actual_day": lambda s: day})
+        mpc = sim.make_controller("mpc")
+        mpc.context = ctx
+        mpc.reset(seed)
+        actions.append(mpc.act(obs))
+    assert np.array_equal(actions[0], actions[1])
+    oracle = []
+    for day, obs in ((day_a, obs_a), (day_b, obs_b)):
+        sim.actual_day = lambda seed=None, day=day: day  # type: ignore[method-assign]
+        ctl = sim.make_controller("oracle", {"charge": "no"})
+        ctl.reset(0)
+        oracle.append(ctl.act(obs))
+    assert not np.allclose(oracle[0], oracle[1])
+
+
+def test_the_stand_in_fleet_shows_what_was_observed():
+    """Built from a real fleet's view at several hours, the stand-in plugs in the same EVs,
+    has the same mean SOC and (to 1 %) the same discharge capability."""
+    sim = DaySimulator(Scenario(hubs=("890", "844")))
+    recorder = Recorder(sim.context())
+    sim.run(recorder)
+    cfg = load_fleet("default")
+    for obs in recorder.seen[::4]:
+        view = obs.fleet
+        stand_in = observed_supply(cfg, sim.hubs, view)
+        assert stand_in.soc.mean(axis=1) == pytest.approx(view.mean_soc, abs=1e-12)
+        stand_in.start_hour(obs.hour, observed_participation(view, cfg.evs_per_hub), 1.0)
+        got = stand_in.view()
+        assert np.array_equal(got.plugged_in, view.plugged_in)
+        assert got.p_discharge_avail_kw == pytest.approx(view.p_discharge_avail_kw, rel=0.01)
+
+
+def test_charging_keeps_an_hour_in_the_band():
+    """The planner's charge step: P <= 0, no vars, within the fleet's charge capability, and
+    OpenDSS's hourly mean stays at or above the floor."""
+    from v2gctl.optimal.forecast import planning_engine
+    from v2gctl.optimal.plan import DayPlanner
+    from v2gctl.optimal.sensitivity import solve_at
+
+    sim = DaySimulator(Scenario())
+    ctx = sim.context()
+    planner = DayPlanner(
+        planning_engine(ctx), sim.profile, sim.p_max, sim.q_max, lambda: sim.supply, charge=True
+    )
+    sim.supply.reset(0)
+    for hour in (6, 7, 22):
+        sim.supply.start_hour(hour, float(sim.profile.participation[hour]), 1.0)
+        floor = 0.9503
+        x = planner.charge(hour, sim.supply, floor)
+        assert (x[:1] <= 0).all() and (x[1:] == 0).all()
+        assert -x[0] <= sim.supply.view().p_charge_avail_kw[0] / 0.96 + 1e-6
+        planner.engine.set_load_multiplier(float(sim.profile.load_multiplier[hour]))
+        assert solve_at(planner.engine, x).mean() >= floor
+    assert x[0] < 0  # an evening hour in the band does charge
+
+
+EVENING = """hour,load_multiplier,participation,v2g_active
+""" + "\n".join(
+    f"{h},{lam},{part},{int(6 <= h <= 22)}"
+    for h, (lam, part) in enumerate(
+        zip(
+            # A residential day: low at midday, the peak at 18-21 h.
+            [0.5, 0.4, 0.35, 0.35, 0.4, 0.5, 0.7, 0.9, 0.9, 0.8, 0.75, 0.75, 0.75, 0.75,
+             0.8, 0.9, 1.1, 1.3, 1.5, 1.55, 1.5, 1.3, 1.0, 0.7],
+            # Commuters away at midday: few EVs plugged in 8-16 h.
+            [0] * 6 + [0.9, 0.8, 0.3, 0.15, 0.15, 0.15, 0.15, 0.15, 0.15, 0.2, 0.3,
+                       0.6, 0.85, 0.9, 0.9, 0.9, 0.9, 0],
+            strict=True,
+        )
+    )
+)  # fmt: skip
+
+
+@pytest.mark.slow
+def test_mpc_beats_droop_on_an_evening_peak_with_commuters_away(tmp_path):
+    path = tmp_path / "evening.csv"
+    path.write_text(EVENING + "\n")
+    parse_profile(path.read_text())  # a valid profile
+    sim = DaySimulator(Scenario(profile=str(path), hubs=("890",), load_noise=0.05))
+    hours = {}
+    for name in ("none", "droop", "mpc"):
+        hours[name] = sim.run(sim.make_controller(name)).summary["violation_hours"]
+    assert hours["none"] > 0  # the day has something to fix
+    assert hours["mpc"] <= hours["droop"], hours
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("noise", [0.0, 0.05])
+def test_the_oracle_charging_is_no_worse_than_without_and_than_mpc(noise):
+    sim = DaySimulator(Scenario(profile="mild", load_noise=noise, seed=1))
+    got = {}
+    for label, name, options in (
+        ("oracle", "oracle", {}),
+        ("no charge", "oracle", {"charge": "no"}),
+        ("mpc", "mpc", {}),
+    ):
+        got[label] = sim.run(sim.make_controller(name, options)).summary["violation_hours"]
+    assert got["oracle"] <= got["no charge"], got
+    assert got["oracle"] <= got["mpc"], got

@@ -81,7 +81,8 @@ def test_the_first_action_depends_only_on_the_forecast_and_the_past():
     assert np.array_equal(obs_a.node_voltages_pu, obs_b.node_voltages_pu)  # the same past
     actions = []
     for day, seed, obs in ((day_a, 0, obs_a), (day_b, 99, obs_b)):
-        ctx = dataclasses.replace(sim.context(), seed=seed, extras={"actual_day": lambda s: day})
+        extras = {"actual_day": lambda s, day=day: day}
+        ctx = dataclasses.replace(sim.context(), seed=seed, extras=extras)
         mpc = sim.make_controller("mpc")
         mpc.context = ctx
         mpc.reset(seed)

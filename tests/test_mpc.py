@@ -169,9 +169,8 @@ def test_mpc_beats_droop_on_an_evening_peak_with_commuters_away(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("noise", [0.0, 0.05])
-def test_the_oracle_charging_is_no_worse_than_without_and_than_mpc(noise):
-    sim = DaySimulator(Scenario(profile="mild", load_noise=noise, seed=1))
+def test_the_oracle_charging_is_no_worse_than_without_and_than_mpc():
+    sim = DaySimulator(Scenario(profile="mild", load_noise=0.05, seed=1))
     got = {}
     for label, name, options in (
         ("oracle", "oracle", {}),

@@ -105,3 +105,24 @@ def test_bad_noise_on_the_command_line_is_one_line_exit_2(args, tmp_path):
     assert len(lines) == 1 and lines[0].startswith("v2gctl: error: "), result.stderr
     assert "noise" in lines[0] and "[0, 1)" in lines[0]
     assert not (tmp_path / "o").exists()
+
+
+def test_a_sweep_carries_the_noise_into_every_task_and_its_results(tmp_path):
+    from v2gctl.sweep.executors import SerialExecutor
+    from v2gctl.sweep.grid import SweepGrid, parse_grid, validate_grid
+    from v2gctl.sweep.runner import run_sweep
+
+    grid = parse_grid(
+        {"grid": {"seeds": [0, 1]}, "scenario": {"load_noise": 0.1}}, source="grid g.toml"
+    )
+    validate_grid(grid)
+    outcome = run_sweep(grid.tasks(), tmp_path, SerialExecutor(), grid=grid.as_dict())
+    frame = outcome.frame
+    assert (frame["load_noise"] == 0.1).all() and (frame["participation_noise"] == 0).all()
+    # Noise draws differ by seed, so the two days differ (the fleet alone would not: none).
+    assert frame["mean"].nunique() == 2
+    with pytest.raises(ConfigError, match=r"scenario\.load_noise"):
+        parse_grid({"scenario": {"load_noise": 1.2}}, source="grid g.toml")
+    with pytest.raises(ConfigError, match="participation"):
+        bad = SweepGrid(fixed={**SweepGrid().fixed, "participation_noise": -1.0})
+        validate_grid(bad)

@@ -98,20 +98,29 @@ def test_the_first_action_depends_only_on_the_forecast_and_the_past():
 
 
 def test_the_stand_in_fleet_shows_what_was_observed():
-    """Built from a real fleet's view at several hours, the stand-in plugs in the same EVs,
-    has the same mean SOC and (to 1 %) the same discharge capability."""
+    """Built from a real fleet's view at several hours, the stand-in plugs in the same EVs and
+    has the mean SOC observed (to 0.05: an absent EV cannot go below empty when the plugged-in
+    ones must be fuller than the mean to show their capability); its discharge capability is
+    the observed one where that says more than the mean SOC (absent EVs drove their packs
+    down), never below it."""
     sim = DaySimulator(Scenario(hubs=("890", "844")))
     recorder = Recorder(sim.context())
     sim.run(recorder)
     cfg = load_fleet("default")
-    for obs in recorder.seen[::4]:
-        view = obs.fleet
+
+    def shown(view):
         stand_in = observed_supply(cfg, sim.hubs, view)
-        assert stand_in.soc.mean(axis=1) == pytest.approx(view.mean_soc, abs=1e-12)
-        stand_in.start_hour(obs.hour, observed_participation(view, cfg.evs_per_hub), 1.0)
+        assert stand_in.soc.mean(axis=1) == pytest.approx(view.mean_soc, abs=0.05)
+        stand_in.start_hour(0, observed_participation(view, cfg.evs_per_hub), 1.0)
         got = stand_in.view()
         assert np.array_equal(got.plugged_in, view.plugged_in)
-        assert got.p_discharge_avail_kw == pytest.approx(view.p_discharge_avail_kw, rel=0.01)
+        return got.p_discharge_avail_kw
+
+    for obs in recorder.seen[::4]:
+        assert (shown(obs.fleet) >= obs.fleet.p_discharge_avail_kw * (1 - 1e-9)).all()
+    late = recorder.seen[-3].fleet
+    drained = dataclasses.replace(late, mean_soc=np.full(2, 0.21))  # the absent EVs near empty
+    assert shown(drained) == pytest.approx(late.p_discharge_avail_kw, rel=0.01)
 
 
 def test_charging_keeps_an_hour_in_the_band():

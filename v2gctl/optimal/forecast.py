@@ -8,7 +8,8 @@ A receding-horizon controller may not read the fleet's seed or the true future. 
   which :func:`observed_supply` builds a stand-in fleet of two groups per hub, at the file's
   mean initial SOH: the plugged-in EVs all at the SOC that gives the observed discharge
   capability (when that says more than the mean SOC: an EV at the power limit shows only a
-  floor), the absent ones at the SOC that keeps the observed mean. Whom the seed sends
+  floor), the absent ones at the SOC that keeps the observed mean (as far as an EV can be
+  empty). Whom the seed sends
   driving is unknown, so within a group the EVs are alike and only counts matter. Its energy
   and power then follow the same pack, allocation and driving model the simulator uses
   (:class:`~v2gctl.fleet.FleetSupply`), so the planner of :mod:`~v2gctl.optimal.plan` runs

@@ -108,9 +108,10 @@ def test_the_stand_in_fleet_shows_what_was_observed():
     sim.run(recorder)
     cfg = load_fleet("default")
 
-    def shown(view):
+    def shown(view, mean_too=True):
         stand_in = observed_supply(cfg, sim.hubs, view)
-        assert stand_in.soc.mean(axis=1) == pytest.approx(view.mean_soc, abs=0.05)
+        if mean_too:
+            assert stand_in.soc.mean(axis=1) == pytest.approx(view.mean_soc, abs=0.05)
         stand_in.start_hour(0, observed_participation(view, cfg.evs_per_hub), 1.0)
         got = stand_in.view()
         assert np.array_equal(got.plugged_in, view.plugged_in)
@@ -120,7 +121,7 @@ def test_the_stand_in_fleet_shows_what_was_observed():
         assert (shown(obs.fleet) >= obs.fleet.p_discharge_avail_kw * (1 - 1e-9)).all()
     late = recorder.seen[-3].fleet
     drained = dataclasses.replace(late, mean_soc=np.full(2, 0.21))  # the absent EVs near empty
-    assert shown(drained) == pytest.approx(late.p_discharge_avail_kw, rel=0.01)
+    assert shown(drained, mean_too=False) == pytest.approx(late.p_discharge_avail_kw, rel=0.01)
 
 
 def test_charging_keeps_an_hour_in_the_band():

@@ -140,6 +140,13 @@ def main() -> None:
     write_doc(data, args, seeds, noises, curve)
 
 
+def _rank(order: list[str], name: str) -> tuple[int, float]:
+    """Controllers in the table's order, then mpc's hour_kwh values by their number."""
+    if name in order:
+        return order.index(name), 0.0
+    return len(order), float(name.rpartition("=")[2])
+
+
 def _seed_counts(data: dict, noise: float) -> str:
     counts = {len(v["seed"]) for k, v in data.items() if k[2] == noise}
     return ", ".join(str(c) for c in sorted(counts))
@@ -180,7 +187,7 @@ def write_doc(data: dict, args: argparse.Namespace, seeds: list, noises: list, k
             key_hubs = ",".join(hubs)
             names = [k[3] for k in data if k[:3] == (key_hubs, profile, noise)]
             order = [label(c, o) for _, c, o in CONTROLLERS]
-            for name in sorted(names, key=lambda n: (order.index(n) if n in order else 99, n)):
+            for name in sorted(names, key=lambda n: _rank(order, n)):
                 c = data[(key_hubs, profile, noise, name)]
                 lines.append(
                     f"| {'five' if len(hubs) > 1 else key_hubs} | {profile} | {name} | "
@@ -216,6 +223,17 @@ def checks(data: dict, noises: list, curve_noise: float, kwh: list) -> list[str]
                 f"{oracle:.2f} h: mpc ≤ droop and ≤ oracle + {slack:g}: "
                 f"{'met' if ok else 'NOT met'}"
             )
+        worse = 0
+        for noise in noises:
+            ora, mpc_ = (data.get((h, profile, noise, n)) for n in ("oracle", "mpc"))
+            if ora and mpc_:
+                by_seed = dict(zip(mpc_["seed"], mpc_["violation_hours"], strict=True))
+                pairs = zip(ora["seed"], ora["violation_hours"], strict=True)
+                worse += sum(1 for s, v in pairs if s in by_seed and v > by_seed[s])
+        out.append(
+            f"- {name}: days (seed and noise) where the oracle has more violation hours than "
+            f"mpc: {worse}"
+        )
         d_h = _mean(data, (h, profile, curve_noise, "droop"), "violation_hours")
         d_e = _mean(data, (h, profile, curve_noise, "droop"), "energy_discharged_kwh")
         found = []

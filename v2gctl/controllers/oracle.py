@@ -9,10 +9,20 @@ Objective, lexicographic, on the paper's table: first the fewest violation hours
 feeder mean below 0.95 pu), then the highest minimum of the hourly means, then the least
 battery energy; no node is pushed above 1.05 pu. With EV constraints the energy over the day
 is spent where it removes the most violation hours, and what is left lifts the worst hours.
+
+It may charge the EVs (``charge=yes``, the default) in hours that are in the band without the
+hubs, keeping them there: the day is planned with and without charging and the better plan
+kept, so charging never costs a violation hour.
+
+With forecast error (``--load-noise``, ``--participation-noise``) the oracle plans the day
+that actually happens: it alone reads ``context.extras["actual_day"]`` (seed -> the actual
+:class:`~v2gctl.profiles.DayProfile`), which the simulator provides so that the bound stays a
+bound. Every deployable controller plans on ``context.profile``, the forecast.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import numpy as np
@@ -31,14 +41,43 @@ from v2gctl.supply import HubSupply, make_supply
 SYNC_TOL = 1e-6
 
 
-def _number(key: str, text: str, low: float, high: float) -> float:
+def parse_switch(owner: str, key: str, text: str) -> bool:
+    """A yes/no controller option."""
+    value = SWITCH.get(text.strip().lower())
+    if value is None:
+        raise ConfigError(f"{owner} option {key}={text!r} is not valid; valid: yes, no")
+    return value
+
+
+SWITCH = {"yes": True, "true": True, "on": True, "no": False, "false": False, "off": False}
+
+
+def parse_number(key: str, text: str, low: float, high: float, owner: str = "oracle") -> float:
+    """A numeric controller option within [low, high]."""
     try:
         value = float(text)
     except ValueError:
         value = float("nan")
     if not low <= value <= high:
-        raise ConfigError(f"oracle option {key}={text!r} must be a number in [{low:g}, {high:g}]")
+        raise ConfigError(f"{owner} option {key}={text!r} must be a number in [{low:g}, {high:g}]")
     return value
+
+
+def normalised(x: np.ndarray, p_max: np.ndarray, q_max: np.ndarray) -> np.ndarray:
+    """Setpoints ``[P_1..P_n, Q_1..Q_n]`` (kW, kvar) as the (n, 2) action in [-1, 1]."""
+    n = len(p_max)
+    a_p = np.divide(x[:n], p_max, out=np.zeros(n), where=p_max > 0)
+    a_q = np.divide(x[n:], q_max, out=np.zeros(n), where=q_max > 0)
+    return np.clip(np.column_stack([a_p, a_q]), -1.0, 1.0)
+
+
+def parse_band(owner: str, options: Mapping[str, str]) -> tuple[float, float, float]:
+    """The ``threshold``, ``margin`` and ``v_max`` options (pu) of a planning controller."""
+    return (
+        parse_number("threshold", options.get("threshold", "0.95"), 0.5, 1.2, owner),
+        parse_number("margin", options.get("margin", "3e-4"), 0.0, 0.05, owner),
+        parse_number("v_max", options.get("v_max", "1.05"), 1.0, 1.5, owner),
+    )
 
 
 class Oracle(Controller):
@@ -51,9 +90,10 @@ class Oracle(Controller):
         objective: ``table`` (default: fewest violation hours, then the highest minimum
             hourly mean, then the least energy) or ``hours`` (fewest violation hours, then
             the least energy).
+        charge: ``yes`` (default) or ``no``: whether the EV plan may charge the fleet.
     """
 
-    OPTIONS: ClassVar[tuple[str, ...]] = ("threshold", "margin", "v_max", "objective")
+    OPTIONS: ClassVar[tuple[str, ...]] = ("threshold", "margin", "v_max", "objective", "charge")
     description = "optimal dispatch knowing the whole day (SLP on OpenDSS; the best possible)"
 
     def __init__(self, context: ControllerContext, **options: str) -> None:
@@ -61,9 +101,7 @@ class Oracle(Controller):
         raise_unknown_options(type(self).__name__, options, self.OPTIONS)
         if context.profile is None:
             raise ConfigError("the oracle needs the day's profile in its context")
-        self.threshold = _number("threshold", options.get("threshold", "0.95"), 0.5, 1.2)
-        self.margin = _number("margin", options.get("margin", "3e-4"), 0.0, 0.05)
-        self.v_max = _number("v_max", options.get("v_max", "1.05"), 1.0, 1.5)
+        self.threshold, self.margin, self.v_max = parse_band("oracle", options)
         from v2gctl.optimal.plan import OBJECTIVES
 
         self.objective = options.get("objective", OBJECTIVES[0])
@@ -72,6 +110,7 @@ class Oracle(Controller):
                 f"oracle option objective={self.objective!r} is not valid; "
                 f"valid: {', '.join(OBJECTIVES)}"
             )
+        self.charge = parse_switch("oracle", "charge", options.get("charge", "yes"))
         self.p_max = np.array([h.p_max_kw for h in context.hubs], dtype=float)
         self.q_max = np.array([h.q_max_kvar for h in context.hubs], dtype=float)
         self._engine: Any = None
@@ -80,26 +119,25 @@ class Oracle(Controller):
         #: Hours re-solved because the observed fleet differed from the planned one.
         self.resolved_hours = 0
 
-    def _make_engine(self) -> Any:
-        from v2gctl.engine import FeederEngine, HubModel
-
-        ctx = self.context
-        engine = FeederEngine(ctx.feeder, regulators=ctx.regulators)
-        engine.add_hubs(ctx.hub_buses, HubModel(vminpu=ctx.hub_vminpu))
-        return engine
-
     def _make_supply(self, seed: int) -> HubSupply:
         ctx = self.context
         return make_supply(ctx.hubs, ctx.fleet if ctx.ev_constraints else None, seed=seed)
 
-    def planner(self, seed: int) -> Any:
+    def day(self, seed: int) -> Any:
+        """The day the oracle plans: the actual one when the simulator tells it."""
+        actual = self.context.extras.get("actual_day")
+        return actual(seed) if callable(actual) else self.context.profile
+
+    def planner(self, seed: int, *, charge: bool = False) -> Any:
         from v2gctl.optimal.plan import DayPlanner
 
         if self._engine is None:
-            self._engine = self._make_engine()
+            from v2gctl.optimal.forecast import planning_engine
+
+            self._engine = planning_engine(self.context)
         return DayPlanner(
             self._engine,
-            self.context.profile,  # type: ignore[arg-type]
+            self.day(seed),
             self.p_max,
             self.q_max,
             lambda: self._make_supply(seed),
@@ -107,13 +145,24 @@ class Oracle(Controller):
             margin=self.margin,
             v_max=self.v_max,
             objective=self.objective,
+            charge=charge,
         )
+
+    def _best_plan(self, seed: int) -> Any:
+        """The day's plan; with charging allowed, the better of with and without."""
+        plan = self.planner(seed).plan()
+        if not (self.charge and self.context.ev_constraints):
+            return plan
+        charged = self.planner(seed, charge=True).plan()
+        hours = list(range(len(plan.means)))
+        key = (self.threshold, self.objective, hours)
+        return charged if charged.score(*key) <= plan.score(*key) else plan
 
     def reset(self, seed: int | None = None) -> None:
         """Plan the day (once per seed)."""
         seed = self.context.seed if seed is None else int(seed)
         if seed not in self._plans:
-            self._plans[seed] = self.planner(seed).plan()
+            self._plans[seed] = self._best_plan(seed)
         self.plan = self._plans[seed]
         self._seed = seed
 
@@ -128,10 +177,7 @@ class Oracle(Controller):
             seen = np.asarray(fleet.p_discharge_avail_kw, dtype=float)
             if np.any(np.abs(seen - planned) > SYNC_TOL * (1.0 + np.abs(planned))):
                 x = self._resolve(observation)
-        n = len(self.p_max)
-        a_p = np.divide(x[:n], self.p_max, out=np.zeros(n), where=self.p_max > 0)
-        a_q = np.divide(x[n:], self.q_max, out=np.zeros(n), where=self.q_max > 0)
-        return np.clip(np.column_stack([a_p, a_q]), -1.0, 1.0)
+        return normalised(x, self.p_max, self.q_max)
 
     def _resolve(self, observation: Observation) -> np.ndarray:
         """The hour's optimum on the fleet as observed (the plan no longer matches it)."""

@@ -128,7 +128,7 @@ def test_a_p_row_q_row_action_is_refused_not_reshaped(plugin_modules):
      (1, (2, 1), False), (1, (1, 1, 2), False), (2, (1, 4), False)],
 )  # fmt: skip
 def test_accepted_action_shapes(n_hubs, shape, ok):
-    from v2gctl.simulation import _checked_action
+    from v2gctl.actions import checked_action as _checked_action
 
     action = np.linspace(-2, 2, int(np.prod(shape))).reshape(shape)
     if ok:

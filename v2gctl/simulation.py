@@ -12,7 +12,6 @@ produced until its requests settle (damped fixed point with a tolerance).
 from __future__ import annotations
 
 import functools
-import math
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
@@ -20,6 +19,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from v2gctl.actions import checked_action
 from v2gctl.controllers.base import Controller, ControllerContext, Observation
 from v2gctl.controllers.registry import describe_controller
 from v2gctl.engine import FeederEngine, HubModel
@@ -314,7 +314,7 @@ class DaySimulator:
                 f"{hour}: {type(exc).__name__}: {exc}{hint if 'read-only' in str(exc) else ''}"
             ) from None
         try:
-            return _checked_action(action, len(self.hubs))
+            return checked_action(action, len(self.hubs))
         except PluginError as exc:
             who = describe_controller(controller, self._controller_name)
             raise PluginError(f"{who} broke its contract in hour {hour}: {exc}") from None
@@ -434,35 +434,6 @@ def site_scenario_hubs(
 def _per_row(values: np.ndarray, n_hubs: int) -> np.ndarray:
     """A fresh per-hour array as one entry per (hour, hub) row (itself for one hub)."""
     return values if n_hubs == 1 else np.repeat(values, n_hubs)
-
-
-def _checked_action(action: object, n_hubs: int) -> np.ndarray:
-    """The controller's output as a clipped (n_hubs, 2) float array, or a PluginError.
-
-    Only the documented shapes are accepted: ``(n_hubs, 2)``, and ``(2,)`` for one hub. Any
-    other array with ``2 * n_hubs`` values (a ``(2, n_hubs)`` P-row/Q-row array) would be
-    rearranged into requests nobody asked for, so it is refused, as are non-real values.
-    """
-    try:
-        a = np.asarray(action)
-    except Exception:  # ragged lists, objects whose __array__ raises
-        a = np.empty(0, dtype=object)
-    expected = f"expected a real array of shape ({n_hubs}, 2)" + (" or (2,)" if n_hubs == 1 else "")
-    if a.dtype.kind not in "iuf":
-        raise PluginError(f"it returned {_shown(action)} (dtype {a.dtype}); {expected}")
-    if a.shape != (n_hubs, 2) and not (n_hubs == 1 and a.shape == (2,)):
-        raise PluginError(f"it returned an action of shape {a.shape}; {expected}")
-    a = a.astype(float, copy=False).reshape(n_hubs, 2)
-    # A finite a . a proves every entry finite; only huge finite values need the full check.
-    if not (math.isfinite(np.vdot(a, a)) or np.isfinite(a).all()):
-        raise PluginError(f"it returned a non-finite action {a.tolist()}")
-    return np.minimum(np.maximum(a, -1.0), 1.0)
-
-
-def _shown(value: object) -> str:
-    """A short ``repr`` for an error message."""
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def simulate(

@@ -24,6 +24,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from v2gctl.actions import checked_action
 from v2gctl.engine import HubModel
 from v2gctl.hubs import DEFAULT_P_MAX_KW, DEFAULT_Q_MAX_KVAR, parse_hub_buses
 from v2gctl.rl.observations import OBSERVATION_BOUNDS, get_observation
@@ -146,7 +147,7 @@ class DayFleetEnv(gym.Env):
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         sim = self.sim
-        a = np.clip(np.asarray(action, dtype=np.float64).reshape(-1, 2), -1.0, 1.0)
+        a = checked_action(action, len(self.p_max), flat=True)  # exactly the action space's
         dispatch = sim.supply.limit(a[:, 0] * self.p_max, a[:, 1] * self.q_max)
         sim.engine.set_hub_setpoints(dispatch.p_kw, dispatch.q_kvar)
         v = sim.engine.solve()

@@ -9,7 +9,9 @@ Each step is one control step on the feeder, as in a simulated hour of
    voltages a controller is shown in the day simulation;
 3. the action ``[a_P, a_Q]`` per hub in [-1, 1] requests ``P = a_P·P_max``, ``Q = a_Q·Q_max``;
    the supply (ratings only, or an EV fleet) makes it feasible; the feeder is solved again and
-   the reward function scores the resulting node voltages.
+   the reward function scores the resulting node voltages. An action that is not exactly
+   the action space's hub-major ``(2*n_hubs,)``, or holds NaN/inf, raises
+   :class:`~v2gctl.actions.ActionError` (a ``ValueError``), never reshaped.
 
 Episodes are ``episode_length`` steps long and end by truncation (there is no terminal state).
 Each environment owns its own :class:`~v2gctl.engine.FeederEngine` (one OpenDSS context).
@@ -23,6 +25,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from v2gctl.actions import checked_action
 from v2gctl.engine import FeederEngine, HubModel
 from v2gctl.errors import ConfigError, SolveError
 from v2gctl.hubs import DEFAULT_P_MAX_KW, DEFAULT_Q_MAX_KVAR, connect_hubs
@@ -140,7 +143,7 @@ class VoltageRegulationEnv(gym.Env):
         return self._idle_observation(), {"load_multiplier": self._lam}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        a = np.minimum(np.maximum(np.asarray(action, dtype=np.float64).reshape(-1, 2), -1.0), 1.0)
+        a = checked_action(action, len(self.p_max), flat=True)  # exactly the action space's
         dispatch = self.supply.limit(a[:, 0] * self.p_max, a[:, 1] * self.q_max)
         solve_failed = False
         try:

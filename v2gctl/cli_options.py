@@ -102,18 +102,22 @@ def day_options(func: Callable[..., Any]) -> Callable[..., Any]:
             help="Multiply the profile's load multipliers, in (0, 10]: fits a shipped day to a "
             "feeder of another nominal load (ieee8500: 0.4).",
         ),
-        click.option(
-            "--metric-nodes",
-            type=click.Choice(METRIC_NODES),
-            default="all",
-            show_default=True,
-            help="Nodes every summary figure is taken over: all (the paper's) or primary "
-            "(base >= 1 kV; leaves out low-voltage secondaries).",
-        ),
+        metric_nodes_option,
     ]
     for option in reversed(options):
         func = option(func)
     return func
+
+
+#: --metric-nodes, shared by simulate, compare and sweep.
+metric_nodes_option = click.option(
+    "--metric-nodes",
+    type=click.Choice(METRIC_NODES),
+    default="all",
+    show_default=True,
+    help="Nodes every summary figure is taken over: all (the paper's) or primary "
+    "(base >= 1 kV; leaves out low-voltage secondaries).",
+)
 
 
 def build_scenario(kw: dict[str, Any]) -> Any:

@@ -8,7 +8,7 @@ from typing import Any
 
 import click
 
-from v2gctl.cli_options import common_options, output_help, scenario_options
+from v2gctl.cli_options import common_options, metric_nodes_option, output_help, scenario_options
 from v2gctl.sweep import EXECUTORS
 
 #: Shared scenario options kept as they are (every task gets the same value), and the
@@ -20,6 +20,7 @@ _FIXED_OPTIONS = {
     "hub_vminpu": "hub_vminpu",
     "regulators": "regulators",
     "fleet": "fleet",
+    "metric_nodes": "metric_nodes",
 }
 
 
@@ -50,7 +51,8 @@ def _fixed_scenario_options(func: Callable[..., Any]) -> Callable[..., Any]:
     "hub_sets",
     multiple=True,
     metavar="BUSES",
-    help="One hub set, repeatable: --hubs 890 --hubs 890,844,832,830,860 (default 890).",
+    help="One hub set, repeatable: --hubs 890 --hubs 890,844,832,830,860 (default 890); "
+    "auto:N sites N hubs once per profile and load scale (as simulate --hubs auto:N).",
 )
 @click.option("--controllers", metavar="A,B", help="Controllers (default none).")
 @click.option(
@@ -64,6 +66,7 @@ def _fixed_scenario_options(func: Callable[..., Any]) -> Callable[..., Any]:
     help="EVs per hub for the EV-constrained tasks (default: the fleet file's evs_per_hub).",
 )
 @_fixed_scenario_options
+@metric_nodes_option
 @click.option(
     "--option",
     "controller_options",
@@ -137,6 +140,8 @@ def sweep(
     the_grid = grid.with_overrides(base, axes, given, options)
     grid.validate_grid(the_grid)
     tasks = the_grid.tasks()
+    for (profile, _, scale), siting in the_grid.sitings().items():
+        click.echo(f"v2gctl: {profile} x{scale:g}: {siting.describe()}", err=True)
     grid_id = hashlib.sha256(" ".join(sorted(t.task_id for t in tasks)).encode()).hexdigest()
     default = DEFAULT_ROOT / "sweep" / grid_id[:12]
     folder = results.open_sweep_folder(

@@ -1,12 +1,15 @@
 """The sweep grid: axes (profiles x hub sets x controllers x EV on/off x seeds x load scale x
 fleet size) plus the scenario fields every task shares, from command-line options or a TOML file.
 
+An ``auto:N`` hub set is sited once per (profile, load scale) before any task runs
+(:meth:`SweepGrid.sitings`); its tasks get the chosen buses, and ``hub_siting = "auto:N"``.
+
 Parsed and validated once, before any task runs; every error names where the value came from
 (the option, or the file and field) and what is allowed. A TOML grid looks like::
 
     [grid]
     profiles = ["mild", "aggressive"]
-    hubs = ["890", "890,844,832,830,860"]
+    hubs = ["890", "890,844,832,830,860", "auto:5"]   # auto:N: sited (v2gctl.siting)
     controllers = ["none", "droop"]
     ev_constraints = [true, false]     # or "on,off"
     seeds = "0-9"                      # or [0, 1, 2]
@@ -16,6 +19,7 @@ Parsed and validated once, before any task runs; every error names where the val
     [scenario]                         # shared by every task
     feeder = "ieee34"
     fleet = "default"
+    metric_nodes = "all"               # or "primary" (nodes with base >= 1 kV)
 
     [options.droop]                    # controller options (KEY = VALUE)
     curve = "ieee1547-b"
@@ -44,7 +48,10 @@ FIXED: dict[str, Any] = {
     "hub_vminpu": 0.9,
     "regulators": False,
     "fleet": "default",
+    "metric_nodes": "all",
 }
+#: Shared fields that take one of a few words.
+_FIXED_CHOICES = {"metric_nodes": ("all", "primary")}  # as v2gctl.metrics.METRIC_NODES
 SECTIONS = ("grid", "scenario", "options")
 #: Fleet sizes (EVs per hub) accepted, as in the fleet file's ``fleet.evs_per_hub``.
 FLEET_SIZE_RANGE = (1, 100_000)
@@ -69,6 +76,31 @@ class SweepGrid:
     options: dict[str, dict[str, str]] = field(default_factory=dict)
     #: Where the grid came from, for messages (``command line`` or ``grid FILE``).
     source: str = "command line"
+    #: (profile, auto:N hub set, load scale) -> its Siting, filled by :meth:`sitings`.
+    _sited: dict[tuple[str, tuple[str, ...], float], Any] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
+
+    def sitings(self) -> dict[tuple[str, tuple[str, ...], float], Any]:
+        """Site every ``auto:N`` hub set once per (profile, load scale), on first call.
+
+        The siting depends on the day's peak load multiplier (profile times scale) and the
+        shared fields (feeder, ratings, metric nodes), never on the seed, the controller or the
+        fleet, so every task of one (profile, hub set, scale) gets the same buses.
+        """
+        from v2gctl.simulation import Scenario, site_scenario_hubs
+        from v2gctl.siting import auto_hub_count
+
+        for profile, hubs, scale in itertools.product(self.profiles, self.hubs, self.load_scale):
+            key = (profile, hubs, scale)
+            if key in self._sited or auto_hub_count(hubs) is None:
+                continue
+            scenario = Scenario(profile=profile, hubs=hubs, load_scale=scale, **self.fixed)
+            try:
+                self._sited[key] = site_scenario_hubs(scenario)[1]
+            except ConfigError as exc:
+                raise ConfigError(f"{self.source}: hubs: {exc}") from None
+        return self._sited
 
     def tasks(self) -> list[Any]:
         """Every task of the grid, without duplicates, controllers and seeds innermost.
@@ -89,6 +121,7 @@ class SweepGrid:
                 f"{self.source}: the grid has {size} combinations, more than {MAX_TASKS}; "
                 "split it into several sweeps"
             )
+        sitings = self.sitings()
         tasks: dict[str, SweepTask] = {}
         for profile, hubs, scale, ev, size, seed, name in itertools.product(
             self.profiles,
@@ -103,6 +136,9 @@ class SweepGrid:
                 profile=profile, hubs=hubs, ev_constraints=ev, seed=seed, load_scale=scale,
                 **self.fixed,
             )  # fmt: skip
+            siting = sitings.get((profile, hubs, scale))
+            if siting is not None:
+                scenario = dataclasses.replace(scenario, hubs=siting.buses, hub_siting=hubs[0])
             options = tuple(sorted(self.options.get(name, {}).items()))
             task = SweepTask(scenario, name, options, size if ev else None)
             tasks.setdefault(task.task_id, task)
@@ -122,7 +158,23 @@ class SweepGrid:
             },
             "scenario": dict(self.fixed),
             "options": {k: dict(v) for k, v in self.options.items()},
+            **({"sitings": self._siting_records()} if self._sited else {}),
         }
+
+    def _siting_records(self) -> list[dict[str, Any]]:
+        """``sweep.json``'s record of each siting: what was asked, what was chosen, and how."""
+        return [
+            {
+                "profile": profile,
+                "load_scale": scale,
+                "hubs": hubs[0],
+                "buses": list(siting.buses),
+                "candidates": siting.candidates,
+                "min_distance": siting.min_distance,
+                "peak_load_multiplier": siting.peak_load_multiplier,
+            }
+            for (profile, hubs, scale), siting in self._sited.items()
+        ]
 
 
 # -- parsing one axis ---------------------------------------------------------------------------
@@ -152,8 +204,8 @@ def parse_names(where: str, value: object) -> tuple[str, ...]:
 
 
 def parse_hub_sets(where: str, value: object) -> tuple[tuple[str, ...], ...]:
-    """Hub sets: each ``"890,844"`` (or a list of buses); a string is one set."""
-    from v2gctl.hubs import parse_hub_buses
+    """Hub sets: each ``"890,844"``, ``"auto:N"`` or a list of buses; a string is one set."""
+    from v2gctl.hubs import parse_hub_buses, parse_hub_spec
 
     sets = [value] if isinstance(value, str) else value
     if not isinstance(sets, list | tuple) or not sets:
@@ -163,7 +215,7 @@ def parse_hub_sets(where: str, value: object) -> tuple[tuple[str, ...], ...]:
         if not isinstance(item, str | list | tuple):
             raise _fail(where, value, 'each hub set is a string such as "890,844"')
         try:
-            out.append(parse_hub_buses(item))
+            out.append(parse_hub_spec(item) if isinstance(item, str) else parse_hub_buses(item))
         except ConfigError as exc:
             raise ConfigError(f"{where}: {exc}") from None
     return tuple(dict.fromkeys(out))
@@ -254,6 +306,11 @@ _AXIS_PARSERS: dict[str, Callable[[str, object], tuple[Any, ...]]] = {
 # -- the fixed scenario fields and controller options ---------------------------------------------
 def _fixed_value(where: str, key: str, value: object) -> Any:
     default = FIXED[key]
+    if key in _FIXED_CHOICES:
+        choices = _FIXED_CHOICES[key]
+        if value not in choices:
+            raise _fail(where, value, f"use one of {', '.join(choices)}")
+        return value
     if isinstance(default, bool):
         if not isinstance(value, bool):
             raise _fail(where, value, "use true or false")
@@ -366,6 +423,7 @@ def validate_grid(grid: SweepGrid) -> None:
     from v2gctl.hubs import make_hubs
     from v2gctl.profiles import load_profile
     from v2gctl.resources import resolve_feeder
+    from v2gctl.siting import auto_hub_count
 
     where = grid.source
     for name in grid.profiles:
@@ -373,7 +431,8 @@ def validate_grid(grid: SweepGrid) -> None:
     feeder = _checked(where, "feeder", resolve_feeder, grid.fixed["feeder"])
     valid = FeederEngine(feeder).three_phase_buses()
     for hubs in grid.hubs:
-        _checked(where, "hubs", make_hubs, hubs, valid, p_max_kw=grid.fixed["p_max_kw"])
+        if auto_hub_count(hubs) is None:  # auto:N is checked when sited
+            _checked(where, "hubs", make_hubs, hubs, valid, p_max_kw=grid.fixed["p_max_kw"])
     _checked(where, "controllers", check_names, list(grid.controllers))
     if any(grid.ev_constraints):
         from v2gctl.fleet import load_fleet
@@ -398,8 +457,11 @@ def _check_options(grid: SweepGrid, name: str, options: dict[str, str]) -> None:
     from v2gctl.simulation import DaySimulator, Scenario
 
     first: ConfigError | None = None
+    profile, scale = grid.profiles[0], grid.load_scale[0]
     for hubs in grid.hubs:
-        scenario = Scenario(profile=grid.profiles[0], hubs=hubs, ev_constraints=False, **grid.fixed)
+        siting = grid.sitings().get((profile, hubs, scale))
+        buses = hubs if siting is None else siting.buses
+        scenario = Scenario(profile=profile, hubs=buses, ev_constraints=False, **grid.fixed)
         try:
             DaySimulator(scenario).make_controller(name, options)
             return

@@ -40,6 +40,7 @@ FACTORS = (
     "feeder",
     "profile",
     "hubs",
+    "hub_siting",
     "p_max_kw",
     "q_max_kvar",
     "hub_vminpu",
@@ -48,6 +49,7 @@ FACTORS = (
     "fleet",
     "fleet_size",
     "load_scale",
+    "metric_nodes",
 )
 #: Summary keys averaged over seeds (those a run has: battery figures need EV constraints).
 METRICS = (
@@ -147,7 +149,7 @@ def finished_ids(folder: Path) -> set[str]:
 
 
 # -- the tidy table -----------------------------------------------------------------------------
-def _row(record: dict[str, Any]) -> dict[str, Any]:
+def _row(record: dict[str, Any], defaults: dict[str, Any]) -> dict[str, Any]:
     scenario = dict(record.get("scenario", {}))
     options = record.get("options") or {}
     row: dict[str, Any] = {
@@ -157,7 +159,7 @@ def _row(record: dict[str, Any]) -> dict[str, Any]:
         "options": json.dumps(options, sort_keys=True) if options else "",
     }
     for key in FACTORS[2:]:
-        row[key] = scenario.get(key)
+        row[key] = scenario.get(key, defaults.get(key))
     row["hubs"] = ",".join(scenario.get("hubs", []))
     row["fleet_size"] = record.get("fleet_size")
     row["seed"] = scenario.get("seed")
@@ -170,9 +172,16 @@ def _row(record: dict[str, Any]) -> dict[str, Any]:
 
 def records_frame(records: Iterable[dict[str, Any]]) -> Any:
     """One row per task, sorted by factors and seed (the same order whatever the executor)."""
+    import dataclasses
+
     import pandas as pd
 
-    frame = pd.DataFrame([_row(r) for r in records])
+    from v2gctl.simulation import Scenario
+
+    # A field a record leaves out is at its default (``Scenario.as_dict`` omits the fields added
+    # after v0.1 there, so that old task ids hold): metric nodes ``all``, hubs listed (``""``).
+    defaults = {f.name: f.default for f in dataclasses.fields(Scenario)}
+    frame = pd.DataFrame([_row(r, defaults) for r in records])
     if frame.empty:
         return pd.DataFrame(columns=["task_id", "status", *FACTORS, "seed", "error", "seconds"])
     frame["fleet_size"] = frame["fleet_size"].astype("Int64")

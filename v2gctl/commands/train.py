@@ -29,7 +29,10 @@ from v2gctl.cli_options import FORMATS
     help="paper, mean_aware, energy_aware or hours.",
 )
 @click.option(
-    "--observation", default="paper", show_default=True, help="paper, centered or day-fleet."
+    "--observation",
+    default="paper",
+    show_default=True,
+    help="paper, centered, day-fleet or day-forecast.",
 )
 @click.option(
     "--episode",
@@ -40,6 +43,35 @@ from v2gctl.cli_options import FORMATS
     "with the EV fleet in the loop (use with --reward hours --observation day-fleet).",
 )
 @click.option("--fleet", default="default", show_default=True, help="Fleet file of --episode day.")
+@click.option(
+    "--profiles",
+    default="mild,aggressive",
+    show_default=True,
+    help="Day profiles (names or CSV paths) that --episode day draws its days from.",
+)
+@click.option(
+    "--demonstrations",
+    type=click.IntRange(min=0),
+    default=0,
+    show_default=True,
+    help="--episode day: oracle days to warm-start from (behaviour cloning of the actor, "
+    "expert transitions in the replay buffer); cached in --demo-cache.",
+)
+@click.option("--bc-steps", type=click.IntRange(min=0), default=3000, show_default=True)
+@click.option(
+    "--critic-warmup",
+    type=click.IntRange(min=0),
+    default=0,
+    show_default=True,
+    help="SAC updates of the critics on the demonstrations, the cloned actor held.",
+)
+@click.option(
+    "--demo-cache",
+    type=click.Path(),
+    default="v2gctl-runs/demonstrations",
+    show_default=True,
+    help="Folder of the cached oracle days (shared by runs).",
+)
 @click.option("--lam-min", type=float, default=0.1, show_default=True, help="Lowest λ drawn.")
 @click.option("--lam-max", type=float, default=4.0, show_default=True, help="Highest λ drawn.")
 @click.option("--episode-length", type=int, default=100, show_default=True, help="Steps/episode.")
@@ -78,6 +110,8 @@ def train(
     phase1: bool,
     hubs: str,
     net_arch: str,
+    profiles: str,
+    demo_cache: str,
     output: str | None,
     resume: bool,
     force: bool,
@@ -110,6 +144,7 @@ def train(
         except ValueError:
             raise ConfigError(f"--net-arch {net_arch!r} is not a list of integers") from None
         kw["hubs"] = parse_hub_buses(hubs)
+        kw["profiles"] = tuple(p.strip() for p in profiles.split(",") if p.strip())
         config = TrainConfig(net_arch=arch, **kw)
         default = DEFAULT_ROOT / "train" / slug("-".join(config.hubs), f"seed{config.seed}")
         run = prepare_output_dir(output, default, force=force)
@@ -117,7 +152,12 @@ def train(
     ctx = click.get_current_context()
     try:
         result = run_training(
-            config, run, resume=resume, progress=progress, argv=_typed_arguments(ctx)
+            config,
+            run,
+            resume=resume,
+            progress=progress,
+            argv=_typed_arguments(ctx),
+            demo_cache=Path(demo_cache).expanduser(),
         )
     except TrainingInterrupted as stop:
         if debug:

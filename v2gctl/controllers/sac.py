@@ -79,4 +79,5 @@ class SACController(Controller):
             observation.load_multiplier,
             hour=observation.hour,
             fleet=observation.fleet,
+            profile=self.context.profile,
         )

@@ -83,6 +83,8 @@ class DayFleetEnv(gym.Env):
         self.p_max, self.q_max = self.sim.p_max, self.sim.q_max
         self._zeros = np.zeros(len(self.hubs))
         self._lam = np.asarray(self.sim.profile.load_multiplier, dtype=float)
+        self.day_profile = self.sim.profile
+        self.fleet_seed = 0
         self.hour = 0
         self._v_idle = np.ones(len(self.node_names))
         size = self._observe().size
@@ -102,6 +104,7 @@ class DayFleetEnv(gym.Env):
             hour=self.hour,
             fleet=self.sim.supply.view(),
             p_max_kw=self.p_max,
+            profile=self.day_profile,
         )
         lo, hi = OBSERVATION_BOUNDS[self.observation_name]
         return np.clip(obs, lo, hi).astype(np.float32)
@@ -134,12 +137,36 @@ class DayFleetEnv(gym.Env):
         self.sim = self.sims[int(options.get("profile", pick))]
         self.scale = float(options.get("scale", scale))
         self._lam = np.asarray(self.sim.profile.load_multiplier, dtype=float) * self.scale
-        self.sim.supply.reset(int(options.get("fleet_seed", fleet_seed)))
+        #: Today's profile (λ scaled): the forecast a ``day-forecast`` policy sees.
+        self.day_profile = self.sim.profile.scaled(self.scale)
+        self.fleet_seed = int(options.get("fleet_seed", fleet_seed))
+        self.sim.supply.reset(self.fleet_seed)
         self.sim.engine.flat_start()
         self.hour = self._violations = self._steps = 0
         self.hourly_means: list[float] = []
         self._to_next_active_hour()
         return self._observe(), {"load_multiplier": float(self._lam[self.hour])}
+
+    def controller_context(self) -> Any:
+        """Today's scenario as a controller sees it (scaled profile, fleet seed): an expert
+        such as the oracle plans the episode's own day (:mod:`v2gctl.rl.demonstrations`)."""
+        import dataclasses
+
+        ctx = self.sim.context()
+        return dataclasses.replace(ctx, profile=self.day_profile, seed=self.fleet_seed)
+
+    def controller_observation(self) -> Any:
+        """The present hour's :class:`~v2gctl.controllers.base.Observation` (idle solve), as
+        :class:`~v2gctl.simulation.DaySimulator` hands it to an open-loop controller."""
+        from v2gctl.controllers.base import Observation
+
+        return Observation(
+            hour=self.hour,
+            load_multiplier=float(self._lam[self.hour]),
+            node_voltages_pu=self._v_idle,
+            hub_voltages_pu=self.sim.hub_voltages(self._v_idle),
+            fleet=self.sim.supply.view(),
+        )
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         sim = self.sim

@@ -12,10 +12,15 @@ deployment (:mod:`v2gctl.controllers.sac`), so the two cannot drift apart.
   SOC and its discharge capability over the hub rating (at most 3): what a policy needs to
   spend a day's energy where it fixes an hour (:mod:`v2gctl.rl.day_env`). Without EV
   constraints a hub reads as a full, unlimited fleet (SOC 1, capability 3).
+* ``day-forecast`` - ``day-fleet``, then the present λ and plugged-in share and the forecast of
+  the next :data:`FORECAST_HOURS` hours' λ and participation (λ over :data:`LAM_NORM`; 0 past
+  the day's end), read from the day's profile: a fleet-day policy can only keep energy for the
+  peak if it knows when the peak comes (the five-hub day policy, :mod:`v2gctl.rl.demonstrations`).
 
 Every function takes ``(voltages_pu, load_multiplier)`` and, as keywords, the step's ``hour``,
-its ``fleet`` view (:class:`v2gctl.controllers.base.FleetView` or ``None``) and the hubs'
-``p_max_kw``; the first two ignore them.
+its ``fleet`` view (:class:`v2gctl.controllers.base.FleetView` or ``None``), the hubs'
+``p_max_kw`` and the day's ``profile`` (the forecast; :class:`v2gctl.profiles.DayProfile`);
+each ignores what it does not use.
 """
 
 from __future__ import annotations
@@ -32,6 +37,10 @@ ObservationFn = Callable[..., np.ndarray]
 
 #: ``day-fleet``: the capability feature's ceiling (in hub ratings).
 CAPABILITY_CAP = 3.0
+#: ``day-forecast``: how many coming hours of the profile the policy sees, and the λ that
+#: maps to 1 (the aggressive profile's peak).
+FORECAST_HOURS = 8
+LAM_NORM = 3.0
 
 
 def paper_observation(voltages_pu: np.ndarray, load_multiplier: float, **_: Any) -> np.ndarray:
@@ -51,6 +60,7 @@ def day_fleet_observation(
     hour: int = 0,
     fleet: Any = None,
     p_max_kw: np.ndarray | None = None,
+    **_: Any,
 ) -> np.ndarray:
     """``centered`` + [hour / 23] + per hub [mean SOC, min(P_discharge_avail / P_max, 3)]."""
     if p_max_kw is None:
@@ -66,10 +76,37 @@ def day_fleet_observation(
     return np.concatenate([np.ravel(np.asarray(x, dtype=np.float32)) for x in parts])
 
 
+def day_forecast_observation(
+    voltages_pu: np.ndarray,
+    load_multiplier: float,
+    *,
+    hour: int = 0,
+    fleet: Any = None,
+    p_max_kw: np.ndarray | None = None,
+    profile: Any = None,
+) -> np.ndarray:
+    """``day-fleet`` + [λ / 3, participation] now + the next hours' [λ / 3] and [participation]."""
+    if profile is None:
+        raise ConfigError("the day-forecast observation needs the day's profile (its forecast)")
+    lam = np.asarray(profile.load_multiplier, dtype=np.float64)
+    share = np.asarray(profile.participation, dtype=np.float64)
+    ahead = np.arange(hour + 1, hour + 1 + FORECAST_HOURS)
+    inside = ahead < lam.size
+    lam_ahead = np.where(inside, lam[np.minimum(ahead, lam.size - 1)], 0.0) / LAM_NORM
+    share_ahead = np.where(inside, share[np.minimum(ahead, lam.size - 1)], 0.0)
+    now = [load_multiplier / LAM_NORM, share[min(hour, share.size - 1)]]
+    base = day_fleet_observation(
+        voltages_pu, load_multiplier, hour=hour, fleet=fleet, p_max_kw=p_max_kw
+    )
+    parts = [base, now, lam_ahead, share_ahead]
+    return np.concatenate([np.ravel(np.asarray(x, dtype=np.float32)) for x in parts])
+
+
 OBSERVATIONS: dict[str, ObservationFn] = {
     "paper": paper_observation,
     "centered": centered_observation,
     "day-fleet": day_fleet_observation,
+    "day-forecast": day_forecast_observation,
 }
 
 #: Bounds of the observation Box per function (voltages are never negative nor above 2 pu).
@@ -77,6 +114,7 @@ OBSERVATION_BOUNDS: dict[str, tuple[float, float]] = {
     "paper": (0.0, 2.0),
     "centered": (-20.0, 20.0),
     "day-fleet": (-20.0, 20.0),
+    "day-forecast": (-20.0, 20.0),
 }
 
 

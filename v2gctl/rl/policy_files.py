@@ -162,15 +162,19 @@ class LoadedPolicy:
         *,
         hour: int = 0,
         fleet: Any = None,
+        profile: Any = None,
     ) -> np.ndarray:
         """Deterministic action (n_hubs, 2) for one idle-solve voltage vector (and, for the
-        ``day-fleet`` observation, the hour and the fleet view)."""
+        ``day-fleet`` observation, the hour and the fleet view; ``day-forecast``: the day's
+        profile too, the forecast)."""
         import torch
 
         fn = get_observation(self.metadata["observation"])
         lo, hi = OBSERVATION_BOUNDS[self.metadata["observation"]]
         p_max = np.full(len(self.metadata["hubs"]), float(self.metadata.get("p_max_kw", 500.0)))
-        raw = fn(voltages_pu, load_multiplier, hour=hour, fleet=fleet, p_max_kw=p_max)
+        raw = fn(
+            voltages_pu, load_multiplier, hour=hour, fleet=fleet, p_max_kw=p_max, profile=profile
+        )
         obs = np.clip(raw, lo, hi).astype(np.float32)
         with torch.no_grad():
             a = self.actor(torch.as_tensor(obs[None, :]), deterministic=True)

@@ -55,6 +55,14 @@ class TrainConfig:
     #: fleet ``fleet`` in the loop (:mod:`v2gctl.rl.day_env`; λ range and episode length unused).
     episode: str = "random"
     fleet: str = "default"
+    #: Warm start from expert days (:mod:`v2gctl.rl.demonstrations`; ``day`` episodes only):
+    #: how many oracle days, behaviour-cloning steps of the actor, and SAC updates of the
+    #: critics with the cloned actor held; ``steps`` may then be 0 (the cloned actor alone).
+    demonstrations: int = 0
+    bc_steps: int = 3000
+    critic_warmup: int = 0
+    #: Profiles the day episodes are drawn from (shipped names or CSV paths).
+    profiles: tuple[str, ...] = ("mild", "aggressive")
     #: SAC (paper): actor and critics 2x256 ReLU, lr 3e-4, batch 256, gamma 0.99, buffer 1e6.
     learning_rate: float = 3e-4
     batch_size: int = 256
@@ -71,7 +79,13 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         checks = {
-            "steps": (self.steps >= 1, ">= 1"),
+            "steps": (self.steps >= (0 if self.demonstrations else 1), ">= 1 (>= 0 with demos)"),
+            "demonstrations": (
+                self.demonstrations == 0 or (self.demonstrations > 0 and self.episode == "day"),
+                "0, or a positive day count with --episode day",
+            ),
+            "bc_steps": (self.bc_steps >= 0, ">= 0"),
+            "critic_warmup": (self.critic_warmup >= 0, ">= 0"),
             "seed": (0 <= self.seed < 2**32, "0 .. 2**32 - 1"),
             "batch_size": (self.batch_size >= 1, ">= 1"),
             "buffer_size": (self.buffer_size >= 1, ">= 1"),
@@ -101,7 +115,7 @@ class TrainConfig:
     @property
     def effective_buffer_size(self) -> int:
         """The buffer holds every transition of the run: a larger one only costs memory."""
-        return min(self.buffer_size, self.steps)
+        return min(self.buffer_size, self.steps + self.demonstrations * 24)
 
     def env_kwargs(self) -> dict[str, Any]:
         """The environment's keyword arguments (those of its episode kind only)."""
@@ -115,7 +129,7 @@ class TrainConfig:
             "hub_vminpu": self.hub_vminpu,
         }
         if self.episode == "day":
-            return {**common, "fleet": self.fleet}
+            return {**common, "fleet": self.fleet, "profiles": self.profiles}
         return {
             **common,
             "load_multiplier_range": (self.lam_min, self.lam_max),
@@ -125,6 +139,7 @@ class TrainConfig:
     def as_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["hubs"], d["net_arch"] = list(self.hubs), list(self.net_arch)
+        d["profiles"] = list(self.profiles)
         return d
 
     @classmethod
@@ -133,6 +148,7 @@ class TrainConfig:
         kw = {k: v for k, v in data.items() if k in known}
         kw["hubs"] = tuple(kw.get("hubs", cls.hubs))
         kw["net_arch"] = tuple(kw.get("net_arch", cls.net_arch))
+        kw["profiles"] = tuple(kw.get("profiles", cls.profiles))
         return cls(**kw)
 
     def command(self) -> str:
@@ -140,14 +156,46 @@ class TrainConfig:
         default = TrainConfig()
         parts = ["v2gctl", "train", "--phase1", "--hubs", ",".join(self.hubs)]
         for f in fields(self):
-            if f.name in ("hubs", "extra", "net_arch"):
+            if f.name in ("hubs", "extra", "net_arch", "profiles"):
                 continue
             value = getattr(self, f.name)
             if f.name in ("steps", "seed", "torch_threads") or value != getattr(default, f.name):
                 parts += [f"--{f.name.replace('_', '-')}", str(value)]
         if self.net_arch != default.net_arch:
             parts += ["--net-arch", ",".join(str(n) for n in self.net_arch)]
+        if self.profiles != default.profiles:
+            parts += ["--profiles", ",".join(self.profiles)]
         return shlex.join(parts)
+
+
+#: Where oracle days are cached (their content depends only on the day, not on the run).
+DEMO_CACHE = Path("v2gctl-runs") / "demonstrations"
+
+
+def warm_start(model: Any, config: TrainConfig, cache: Path) -> dict[str, Any]:
+    """Clone the oracle's days into the actor, keep them in the replay buffer, warm the critics."""
+    from v2gctl.rl import demonstrations as demo
+    from v2gctl.rl.day_env import LAM_SCALE_RANGE, DayFleetEnv
+
+    env = DayFleetEnv(**config.env_kwargs())
+    days = demo.draw_days(config.demonstrations, config.seed, len(env.sims), LAM_SCALE_RANGE)
+    start = time.perf_counter()
+    played = demo.load_or_play(env, days, cache)
+    collect_s = time.perf_counter() - start
+    expert = demo.transitions(env, played)
+    losses = demo.behaviour_clone(model, expert, config.bc_steps, config.seed)
+    demo.add_to_replay_buffer(model, expert)
+    demo.warm_up_critics(model, config.critic_warmup)
+    return {
+        "expert": "oracle",
+        "days": [vars(d) for d in days],
+        "transitions": len(expert),
+        "expert_mean_day_reward": float(expert.reward.sum() / len(days)),
+        "bc_steps": config.bc_steps,
+        "bc_loss_every_100": losses,
+        "critic_warmup": config.critic_warmup,
+        "collect_or_load_s": round(collect_s, 1),
+    }
 
 
 def hyperparameters(config: TrainConfig) -> dict[str, Any]:
@@ -293,6 +341,7 @@ def train(
     resume: bool = False,
     progress: bool = True,
     argv: list[str] | None = None,
+    demo_cache: Path | None = None,
 ) -> TrainResult:
     """Train (or resume) a phase-1 run in folder ``run``; see the module docstring."""
     import torch
@@ -333,6 +382,9 @@ def train(
             device="cpu",
             verbose=0,
         )
+        if config.demonstrations:
+            warm = warm_start(model, config, demo_cache or DEMO_CACHE)
+            write_json(run / "warm_start.json", warm)
     remaining = config.steps - model.num_timesteps
     checkpoints = _checkpoint_callback(config.checkpoint_every, run / "checkpoints")
     start = time.perf_counter()
@@ -363,6 +415,16 @@ def train(
         "reward": config.reward,
         "episode": config.episode,
         **(
+            {
+                "demonstrations": config.demonstrations,
+                "bc_steps": config.bc_steps,
+                "critic_warmup": config.critic_warmup,
+                "profiles": list(config.profiles),
+            }
+            if config.demonstrations
+            else {}
+        ),
+        **(
             {"fleet": config.fleet}
             if config.episode == "day"
             else {
@@ -379,7 +441,8 @@ def train(
         "train_wall_s": round(wall, 1),
     }
     policy_json = save_policy(model, run / "policy", metadata)[1]
-    write_training_curve(run / "monitor.csv", run / "training_curve.png")
+    if int(model.num_timesteps) > 0:
+        write_training_curve(run / "monitor.csv", run / "training_curve.png")
     done = max(remaining, 0)
     return TrainResult(run, policy_json, int(model.num_timesteps), wall, done / max(wall, 1e-9))
 

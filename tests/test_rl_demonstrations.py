@@ -146,3 +146,26 @@ def test_five_hub_day_policy_beats_the_paper_mdp_sac(profile):
     day = violation_hours(profile, "sac", {"policy": "day"}, 0)
     assert day <= violation_hours(profile, "sac", {}, 0)
     assert day <= violation_hours(profile, "droop", {}, 0)
+
+
+@pytest.mark.slow
+def test_a_warm_started_run_is_reproducible_and_records_its_recipe(tmp_path):
+    import json
+
+    import torch
+
+    args = ["train", "--phase1", "--episode", "day", "--reward", "hours", "--observation",
+            "day-forecast", "--steps", "0", "--demonstrations", "1", "--bc-steps", "50",
+            "--net-arch", "32,32", "--demo-cache", str(tmp_path / "cache"), "--no-progress",
+            "--format", "json"]  # fmt: skip
+    weights = []
+    for name in ("a", "b"):
+        result = CliRunner().invoke(main, [*args, "--output", str(tmp_path / name)])
+        assert result.exit_code == 0, result.output
+        weights.append(torch.load(tmp_path / name / "policy.pt", weights_only=True))
+    assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
+    assert len(list((tmp_path / "cache").glob("oracle_890_mild_*.npz"))) == 1
+    meta = json.loads((tmp_path / "a" / "policy.json").read_text())
+    assert meta["demonstrations"] == 1 and "--demonstrations 1" in meta["command"]
+    warm = json.loads((tmp_path / "a" / "warm_start.json").read_text())
+    assert warm["transitions"] == 17 and warm["days"][0]["fleet_seed"] >= demo.FIRST_DEMO_SEED

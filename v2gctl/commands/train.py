@@ -66,6 +66,13 @@ from v2gctl.cli_options import FORMATS
     help="SAC updates of the critics on the demonstrations, the cloned actor held.",
 )
 @click.option(
+    "--demo-margin",
+    type=float,
+    default=3e-4,
+    show_default=True,
+    help="How far above 0.95 pu the oracle fixes an hour in the demonstrations.",
+)
+@click.option(
     "--demo-cache",
     type=click.Path(),
     default="v2gctl-runs/demonstrations",

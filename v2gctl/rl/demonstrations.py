@@ -67,12 +67,15 @@ def draw_days(
     return days
 
 
-def play_expert_day(env: Any, day: DemoDay, expert: str = "oracle") -> dict[str, np.ndarray]:
-    """Play ``day`` on ``env`` with ``expert`` (a registered controller) and return its raw rows."""
+def play_expert_day(
+    env: Any, day: DemoDay, expert: str = "oracle", options: dict[str, str] | None = None
+) -> dict[str, np.ndarray]:
+    """Play ``day`` on ``env`` with ``expert`` (a registered controller, built with
+    ``options``) and return its raw rows."""
     from v2gctl.controllers.registry import build
 
     env.reset(options={"profile": day.profile, "scale": day.scale, "fleet_seed": day.fleet_seed})
-    controller = build(expert, env.controller_context(), {})
+    controller = build(expert, env.controller_context(), options or {})
     controller.reset(day.fleet_seed)
     rows: dict[str, list[Any]] = {f: [] for f in FIELDS}
     done = False
@@ -97,20 +100,26 @@ def play_expert_day(env: Any, day: DemoDay, expert: str = "oracle") -> dict[str,
 
 
 def load_or_play(
-    env: Any, days: list[DemoDay], cache_dir: Path, expert: str = "oracle"
+    env: Any,
+    days: list[DemoDay],
+    cache_dir: Path,
+    expert: str = "oracle",
+    options: dict[str, str] | None = None,
 ) -> list[tuple[DemoDay, dict[str, np.ndarray]]]:
-    """Each day's raw rows, from ``cache_dir`` where cached, else played and cached."""
+    """Each day's raw rows, from ``cache_dir`` where cached, else played and cached (the file
+    name holds the expert, its options and the day)."""
     import io
 
     cache_dir.mkdir(parents=True, exist_ok=True)
     out = []
     for day in days:
-        path = cache_dir / f"{expert}_{day.key(env)}.npz"
+        tag = "".join(f"_{k}{v}" for k, v in sorted((options or {}).items()))
+        path = cache_dir / f"{expert}{tag}_{day.key(env)}.npz"
         if path.is_file():
             with np.load(path) as data:
                 rows = {f: data[f] for f in FIELDS}
         else:
-            rows = play_expert_day(env, day, expert)
+            rows = play_expert_day(env, day, expert, options)
             buffer = io.BytesIO()
             np.savez_compressed(buffer, **rows)
             atomic_write_bytes(path, buffer.getvalue())
@@ -194,7 +203,7 @@ def behaviour_clone(
         loss.backward()
         optimiser.step()
         if step % 100 == 0 or step == steps - 1:
-            losses.append(float(loss))
+            losses.append(float(loss.detach()))
     return losses
 
 

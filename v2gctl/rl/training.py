@@ -61,6 +61,9 @@ class TrainConfig:
     demonstrations: int = 0
     bc_steps: int = 3000
     critic_warmup: int = 0
+    #: The oracle's margin above 0.95 pu in the demonstrations (its own default 3e-4): a
+    #: cloned actor is off by a few 1e-3 pu, so it must be shown hours fixed with room to spare.
+    demo_margin: float = 3e-4
     #: Profiles the day episodes are drawn from (shipped names or CSV paths).
     profiles: tuple[str, ...] = ("mild", "aggressive")
     #: SAC (paper): actor and critics 2x256 ReLU, lr 3e-4, batch 256, gamma 0.99, buffer 1e6.
@@ -86,6 +89,7 @@ class TrainConfig:
             ),
             "bc_steps": (self.bc_steps >= 0, ">= 0"),
             "critic_warmup": (self.critic_warmup >= 0, ">= 0"),
+            "demo_margin": (0.0 <= self.demo_margin <= 0.05, "in [0, 0.05] pu"),
             "seed": (0 <= self.seed < 2**32, "0 .. 2**32 - 1"),
             "batch_size": (self.batch_size >= 1, ">= 1"),
             "buffer_size": (self.buffer_size >= 1, ">= 1"),
@@ -180,7 +184,8 @@ def warm_start(model: Any, config: TrainConfig, cache: Path) -> dict[str, Any]:
     env = DayFleetEnv(**config.env_kwargs())
     days = demo.draw_days(config.demonstrations, config.seed, len(env.sims), LAM_SCALE_RANGE)
     start = time.perf_counter()
-    played = demo.load_or_play(env, days, cache)
+    options = {} if config.demo_margin == 3e-4 else {"margin": f"{config.demo_margin:g}"}
+    played = demo.load_or_play(env, days, cache, options=options)
     collect_s = time.perf_counter() - start
     expert = demo.transitions(env, played)
     losses = demo.behaviour_clone(model, expert, config.bc_steps, config.seed)
@@ -188,6 +193,7 @@ def warm_start(model: Any, config: TrainConfig, cache: Path) -> dict[str, Any]:
     demo.warm_up_critics(model, config.critic_warmup)
     return {
         "expert": "oracle",
+        "expert_options": options,
         "days": [vars(d) for d in days],
         "transitions": len(expert),
         "expert_mean_day_reward": float(expert.reward.sum() / len(days)),
@@ -419,6 +425,7 @@ def train(
                 "demonstrations": config.demonstrations,
                 "bc_steps": config.bc_steps,
                 "critic_warmup": config.critic_warmup,
+                "demo_margin": config.demo_margin,
                 "profiles": list(config.profiles),
             }
             if config.demonstrations

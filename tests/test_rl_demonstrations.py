@@ -14,7 +14,7 @@ from v2gctl.controllers.base import FleetView
 from v2gctl.errors import ConfigError
 from v2gctl.profiles import load_profile
 from v2gctl.rl import demonstrations as demo
-from v2gctl.rl.day_env import LAM_SCALE_RANGE, DayFleetEnv
+from v2gctl.rl.day_env import DIP_RANGE, LAM_SCALE_RANGE, SHIFT_RANGE, DayFleetEnv, vary_profile
 from v2gctl.rl.observations import FORECAST_HOURS, LAM_NORM, day_forecast_observation
 from v2gctl.rl.training import TrainConfig
 from v2gctl.simulation import DaySimulator, Scenario
@@ -50,6 +50,40 @@ def test_demonstration_days_are_stable_and_skip_the_evaluation_seeds():
     assert all(d.fleet_seed >= demo.FIRST_DEMO_SEED for d in long)
     assert all(LAM_SCALE_RANGE[0] <= d.scale <= LAM_SCALE_RANGE[1] for d in long)
     assert demo.draw_days(4, 1, 2, LAM_SCALE_RANGE) != short
+
+
+def same_day(a, b) -> bool:
+    return all(
+        np.array_equal(getattr(a, f), getattr(b, f))
+        for f in ("load_multiplier", "participation", "v2g_active")
+    )
+
+
+def test_a_varied_day_shifts_the_load_and_dips_midday_participation():
+    base = load_profile("mild")
+    assert same_day(vary_profile(base, 1.1), base.scaled(1.1))
+    late = vary_profile(base, 1.0, shift=5, dip=0.6)
+    assert int(np.argmax(late.load_multiplier)) == int(np.argmax(base.load_multiplier)) + 5
+    assert sorted(late.load_multiplier) == pytest.approx(sorted(base.load_multiplier))
+    ratio = late.participation[6:23] / base.participation[6:23]
+    assert ratio.min() == pytest.approx(1 - 0.6 * np.exp(-0.04)) and 11 <= 6 + int(np.argmin(ratio)) <= 14
+    assert np.array_equal(late.v2g_active, base.v2g_active)
+
+
+def test_day_variation_draws_shift_and_dip_and_the_plain_env_does_not():
+    varied = DayFleetEnv(hubs="890", observation="day-forecast", day_variation=True)
+    shifts = set()
+    for seed in range(12):
+        varied.reset(seed=seed)
+        peak = int(np.argmax(varied.day_profile.load_multiplier))
+        shifts.add(peak - int(np.argmax(varied.sim.profile.load_multiplier)))
+    assert len(shifts) > 2 and shifts <= set(range(SHIFT_RANGE[0], SHIFT_RANGE[1] + 1))
+    days = demo.draw_days(20, 0, 2, LAM_SCALE_RANGE, varied=True)
+    assert all(DIP_RANGE[0] <= d.dip <= DIP_RANGE[1] for d in days)
+    assert len({d.shift for d in days}) > 2
+    plain = DayFleetEnv(hubs="890", observation="day-forecast")
+    plain.reset(seed=3)
+    assert same_day(plain.day_profile, plain.sim.profile.scaled(plain.scale))
 
 
 @pytest.fixture(scope="module")

@@ -50,6 +50,12 @@ from v2gctl.cli_options import FORMATS
     help="Day profiles (names or CSV paths) that --episode day draws its days from.",
 )
 @click.option(
+    "--day-variation",
+    is_flag=True,
+    help="--episode day: vary each day's shape (λ curve shifted -2..+5 h, a midday "
+    "participation dip of 0-70 %), demonstrations too.",
+)
+@click.option(
     "--demonstrations",
     type=click.IntRange(min=0),
     default=0,

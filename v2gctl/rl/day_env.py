@@ -35,6 +35,31 @@ DAY_PROFILES = ("mild", "aggressive")
 LAM_SCALE_RANGE = (0.85, 1.15)
 #: Fleet seeds are drawn from [0, FLEET_SEEDS): every episode a different fleet.
 FLEET_SEEDS = 100_000
+#: ``day_variation``: the load curve is shifted by a whole number of hours drawn from
+#: SHIFT_RANGE (a later or earlier peak), and the participation dips at midday by a share drawn
+#: from DIP_RANGE (commuters away), so a policy learns days, not two shipped shapes.
+SHIFT_RANGE = (-2, 5)
+DIP_RANGE = (0.0, 0.7)
+#: Centre and width (hours) of the midday participation dip.
+DIP_CENTRE, DIP_WIDTH = 12.5, 2.5
+
+
+def vary_profile(profile: Any, scale: float, shift: int = 0, dip: float = 0.0) -> Any:
+    """``profile`` with λ times ``scale``, the λ curve rolled ``shift`` hours later and the
+    participation lowered by ``dip`` x a Gaussian bump at midday (the V2G window unchanged)."""
+    day = profile.scaled(scale)
+    if shift == 0 and dip == 0.0:
+        return day
+    import dataclasses
+
+    hours = np.arange(len(day.participation))
+    bump = np.exp(-(((hours - DIP_CENTRE) / DIP_WIDTH) ** 2))
+    return dataclasses.replace(
+        day,
+        name=f"{day.name}+{shift}h-dip{dip:.2f}",
+        load_multiplier=np.roll(day.load_multiplier, shift),
+        participation=day.participation * (1.0 - dip * bump),
+    )
 
 
 class DayFleetEnv(gym.Env):
@@ -54,12 +79,14 @@ class DayFleetEnv(gym.Env):
         regulators: bool = False,
         fleet: str = "default",
         profiles: Sequence[str] = DAY_PROFILES,
+        day_variation: bool = False,
     ) -> None:
         from v2gctl.simulation import DaySimulator, Scenario
 
         super().__init__()
         buses = parse_hub_buses(hubs) if isinstance(hubs, str) else tuple(hubs)
         self.reward_name, self.observation_name = reward, observation
+        self.day_variation = day_variation
         self.reward_fn = get_reward(reward)
         self.observation_fn = get_observation(observation)
         self.sims = [
@@ -114,7 +141,8 @@ class DayFleetEnv(gym.Env):
         sim, zeros = self.sim, self._zeros
         while self.hour < len(self._lam):
             sim.engine.set_load_multiplier(float(self._lam[self.hour]))
-            sim.supply.start_hour(self.hour, float(sim.profile.participation[self.hour]), 1.0)
+            share = float(self.day_profile.participation[self.hour])
+            sim.supply.start_hour(self.hour, share, 1.0)
             sim.engine.set_hub_setpoints(zeros, zeros)
             v = sim.engine.solve()
             if sim.profile.v2g_active[self.hour]:
@@ -127,7 +155,8 @@ class DayFleetEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        """A new day; ``options`` may fix ``profile`` (index), ``scale`` and ``fleet_seed``."""
+        """A new day; ``options`` may fix ``profile`` (index), ``scale`` and ``fleet_seed``
+        (and, with ``day_variation``, ``shift`` and ``dip``)."""
         super().reset(seed=seed)
         options = options or {}
         rng = self.np_random
@@ -136,9 +165,14 @@ class DayFleetEnv(gym.Env):
         fleet_seed = int(rng.integers(FLEET_SEEDS))
         self.sim = self.sims[int(options.get("profile", pick))]
         self.scale = float(options.get("scale", scale))
-        self._lam = np.asarray(self.sim.profile.load_multiplier, dtype=float) * self.scale
-        #: Today's profile (λ scaled): the forecast a ``day-forecast`` policy sees.
-        self.day_profile = self.sim.profile.scaled(self.scale)
+        shift, dip = 0, 0.0
+        if self.day_variation:  # drawn only here: the plain env's draws stay as they were
+            shift = int(rng.integers(SHIFT_RANGE[0], SHIFT_RANGE[1] + 1))
+            dip = float(rng.uniform(*DIP_RANGE))
+        shift, dip = int(options.get("shift", shift)), float(options.get("dip", dip))
+        #: Today's profile (λ scaled, maybe varied): the forecast a ``day-forecast`` policy sees.
+        self.day_profile = vary_profile(self.sim.profile, self.scale, shift, dip)
+        self._lam = np.asarray(self.day_profile.load_multiplier, dtype=float)
         self.fleet_seed = int(options.get("fleet_seed", fleet_seed))
         self.sim.supply.reset(self.fleet_seed)
         self.sim.engine.flat_start()

@@ -43,27 +43,39 @@ FIELDS = (
 
 @dataclass(frozen=True)
 class DemoDay:
-    """Which day: the env's profile index, its λ scale and the fleet seed."""
+    """Which day: the env's profile index, its λ scale, the fleet seed, and the day variation
+    (:func:`~v2gctl.rl.day_env.vary_profile`: λ curve shift in hours, midday participation dip)."""
 
     profile: int
     scale: float
     fleet_seed: int
+    shift: int = 0
+    dip: float = 0.0
 
     def key(self, env: Any) -> str:
         name = Path(env.sims[self.profile].scenario.profile).stem
-        return f"{'-'.join(h.bus for h in env.hubs)}_{name}_x{self.scale:.4f}_f{self.fleet_seed}"
+        varied = f"_s{self.shift}_d{self.dip:.4f}" if self.shift or self.dip else ""
+        hubs = "-".join(h.bus for h in env.hubs)
+        return f"{hubs}_{name}_x{self.scale:.4f}_f{self.fleet_seed}{varied}"
 
 
 def draw_days(
-    n: int, seed: int, n_profiles: int, scale_range: tuple[float, float]
+    n: int, seed: int, n_profiles: int, scale_range: tuple[float, float], varied: bool = False
 ) -> list[DemoDay]:
-    """``n`` days: profiles in turn, a λ scale drawn from ``(seed, i)``, fleet seed
-    ``FIRST_DEMO_SEED + i``. Day ``i`` does not depend on ``n``, so a longer list reuses the
-    cache of a shorter one."""
+    """``n`` days: profiles in turn, a λ scale (and with ``varied`` a shift and a dip) drawn
+    from ``(seed, i)``, fleet seed ``FIRST_DEMO_SEED + i``. Day ``i`` does not depend on
+    ``n``, so a longer list reuses the cache of a shorter one."""
+    from v2gctl.rl.day_env import DIP_RANGE, SHIFT_RANGE
+
     days = []
     for i in range(n):
-        scale = float(np.random.default_rng([seed, i]).uniform(*scale_range))
-        days.append(DemoDay(i % n_profiles, round(scale, 4), FIRST_DEMO_SEED + i))
+        rng = np.random.default_rng([seed, i])
+        scale = round(float(rng.uniform(*scale_range)), 4)
+        shift, dip = 0, 0.0
+        if varied:
+            shift = int(rng.integers(SHIFT_RANGE[0], SHIFT_RANGE[1] + 1))
+            dip = round(float(rng.uniform(*DIP_RANGE)), 4)
+        days.append(DemoDay(i % n_profiles, scale, FIRST_DEMO_SEED + i, shift, dip))
     return days
 
 
@@ -74,7 +86,7 @@ def play_expert_day(
     ``options``) and return its raw rows."""
     from v2gctl.controllers.registry import build
 
-    env.reset(options={"profile": day.profile, "scale": day.scale, "fleet_seed": day.fleet_seed})
+    env.reset(options=vars(day))
     controller = build(expert, env.controller_context(), options or {})
     controller.reset(day.fleet_seed)
     rows: dict[str, list[Any]] = {f: [] for f in FIELDS}
@@ -143,12 +155,13 @@ class Transitions:
 
 def transitions(env: Any, played: list[tuple[DemoDay, dict[str, np.ndarray]]]) -> Transitions:
     """Rebuild the env's observations from the raw rows (its observation function and bounds)."""
+    from v2gctl.rl.day_env import vary_profile
     from v2gctl.rl.observations import OBSERVATION_BOUNDS
 
     lo, hi = OBSERVATION_BOUNDS[env.observation_name]
     obs, act, rew, nxt, done = [], [], [], [], []
     for day, rows in played:
-        profile = env.sims[day.profile].profile.scaled(day.scale)
+        profile = vary_profile(env.sims[day.profile].profile, day.scale, day.shift, day.dip)
         day_obs = []
         for t in range(len(rows["hour"])):
             fleet = FleetView(

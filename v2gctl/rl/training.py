@@ -64,8 +64,10 @@ class TrainConfig:
     #: The oracle's margin above 0.95 pu in the demonstrations (its own default 3e-4): a
     #: cloned actor is off by a few 1e-3 pu, so it must be shown hours fixed with room to spare.
     demo_margin: float = 3e-4
-    #: Profiles the day episodes are drawn from (shipped names or CSV paths).
+    #: Profiles the day episodes are drawn from (shipped names or CSV paths), and whether
+    #: each day's shape is varied (:func:`v2gctl.rl.day_env.vary_profile`; demonstrations too).
     profiles: tuple[str, ...] = ("mild", "aggressive")
+    day_variation: bool = False
     #: SAC (paper): actor and critics 2x256 ReLU, lr 3e-4, batch 256, gamma 0.99, buffer 1e6.
     learning_rate: float = 3e-4
     batch_size: int = 256
@@ -133,7 +135,12 @@ class TrainConfig:
             "hub_vminpu": self.hub_vminpu,
         }
         if self.episode == "day":
-            return {**common, "fleet": self.fleet, "profiles": self.profiles}
+            return {
+                **common,
+                "fleet": self.fleet,
+                "profiles": self.profiles,
+                "day_variation": self.day_variation,
+            }
         return {
             **common,
             "load_multiplier_range": (self.lam_min, self.lam_max),
@@ -160,7 +167,7 @@ class TrainConfig:
         default = TrainConfig()
         parts = ["v2gctl", "train", "--phase1", "--hubs", ",".join(self.hubs)]
         for f in fields(self):
-            if f.name in ("hubs", "extra", "net_arch", "profiles"):
+            if f.name in ("hubs", "extra", "net_arch", "profiles", "day_variation"):
                 continue
             value = getattr(self, f.name)
             if f.name in ("steps", "seed", "torch_threads") or value != getattr(default, f.name):
@@ -169,6 +176,8 @@ class TrainConfig:
             parts += ["--net-arch", ",".join(str(n) for n in self.net_arch)]
         if self.profiles != default.profiles:
             parts += ["--profiles", ",".join(self.profiles)]
+        if self.day_variation:
+            parts.append("--day-variation")
         return shlex.join(parts)
 
 
@@ -182,7 +191,9 @@ def warm_start(model: Any, config: TrainConfig, cache: Path) -> dict[str, Any]:
     from v2gctl.rl.day_env import LAM_SCALE_RANGE, DayFleetEnv
 
     env = DayFleetEnv(**config.env_kwargs())
-    days = demo.draw_days(config.demonstrations, config.seed, len(env.sims), LAM_SCALE_RANGE)
+    days = demo.draw_days(
+        config.demonstrations, config.seed, len(env.sims), LAM_SCALE_RANGE, config.day_variation
+    )
     start = time.perf_counter()
     options = {} if config.demo_margin == 3e-4 else {"margin": f"{config.demo_margin:g}"}
     played = demo.load_or_play(env, days, cache, options=options)
@@ -426,6 +437,7 @@ def train(
                 "bc_steps": config.bc_steps,
                 "critic_warmup": config.critic_warmup,
                 "demo_margin": config.demo_margin,
+                "day_variation": config.day_variation,
                 "profiles": list(config.profiles),
             }
             if config.demonstrations

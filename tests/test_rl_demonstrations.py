@@ -66,21 +66,27 @@ def test_a_varied_day_shifts_the_load_and_dips_midday_participation():
     assert int(np.argmax(late.load_multiplier)) == int(np.argmax(base.load_multiplier)) + 5
     assert sorted(late.load_multiplier) == pytest.approx(sorted(base.load_multiplier))
     ratio = late.participation[6:23] / base.participation[6:23]
-    assert ratio.min() == pytest.approx(1 - 0.6 * np.exp(-0.04)) and 11 <= 6 + int(np.argmin(ratio)) <= 14
+    assert (
+        ratio.min() == pytest.approx(1 - 0.6 * np.exp(-0.04))
+        and 11 <= 6 + int(np.argmin(ratio)) <= 14
+    )
     assert np.array_equal(late.v2g_active, base.v2g_active)
 
 
 def test_day_variation_draws_shift_and_dip_and_the_plain_env_does_not():
-    varied = DayFleetEnv(hubs="890", observation="day-forecast", day_variation=True)
+    varied = DayFleetEnv(hubs="890", observation="day-forecast", day_variation=1.0)
     shifts = set()
     for seed in range(12):
         varied.reset(seed=seed)
         peak = int(np.argmax(varied.day_profile.load_multiplier))
         shifts.add(peak - int(np.argmax(varied.sim.profile.load_multiplier)))
     assert len(shifts) > 2 and shifts <= set(range(SHIFT_RANGE[0], SHIFT_RANGE[1] + 1))
-    days = demo.draw_days(20, 0, 2, LAM_SCALE_RANGE, varied=True)
+    days = demo.draw_days(20, 0, 2, LAM_SCALE_RANGE, varied=1.0)
     assert all(DIP_RANGE[0] <= d.dip <= DIP_RANGE[1] for d in days)
     assert len({d.shift for d in days}) > 2
+    half = demo.draw_days(20, 0, 2, LAM_SCALE_RANGE, varied=0.5)
+    assert 4 <= sum(d.shift == 0 and d.dip == 0 for d in half) <= 16
+    assert all(h == d or (h.shift, h.dip) == (0, 0) for h, d in zip(half, days, strict=True))
     plain = DayFleetEnv(hubs="890", observation="day-forecast")
     plain.reset(seed=3)
     assert same_day(plain.day_profile, plain.sim.profile.scaled(plain.scale))

@@ -51,9 +51,11 @@ from v2gctl.cli_options import FORMATS
 )
 @click.option(
     "--day-variation",
-    is_flag=True,
-    help="--episode day: vary each day's shape (λ curve shifted -2..+5 h, a midday "
-    "participation dip of 0-70 %), demonstrations too.",
+    type=float,
+    default=0.0,
+    show_default=True,
+    help="--episode day: the share of days whose shape is varied (λ curve shifted -2..+5 h, "
+    "a midday participation dip of 0-70 %), demonstrations too.",
 )
 @click.option(
     "--demonstrations",
@@ -64,6 +66,13 @@ from v2gctl.cli_options import FORMATS
     "expert transitions in the replay buffer); cached in --demo-cache.",
 )
 @click.option("--bc-steps", type=click.IntRange(min=0), default=3000, show_default=True)
+@click.option(
+    "--bc-target",
+    type=click.Choice(["action", "pre-tanh"]),
+    default="action",
+    show_default=True,
+    help="Behaviour cloning fits the action, or the actor's mean to the action's atanh.",
+)
 @click.option(
     "--critic-warmup",
     type=click.IntRange(min=0),

@@ -35,9 +35,10 @@ DAY_PROFILES = ("mild", "aggressive")
 LAM_SCALE_RANGE = (0.85, 1.15)
 #: Fleet seeds are drawn from [0, FLEET_SEEDS): every episode a different fleet.
 FLEET_SEEDS = 100_000
-#: ``day_variation``: the load curve is shifted by a whole number of hours drawn from
-#: SHIFT_RANGE (a later or earlier peak), and the participation dips at midday by a share drawn
-#: from DIP_RANGE (commuters away), so a policy learns days, not two shipped shapes.
+#: ``day_variation`` (the share of days varied): the load curve is shifted by a whole number
+#: of hours drawn from SHIFT_RANGE (a later or earlier peak), and the participation dips at
+#: midday by a share drawn from DIP_RANGE (commuters away), so a policy learns days, not two
+#: shipped shapes.
 SHIFT_RANGE = (-2, 5)
 DIP_RANGE = (0.0, 0.7)
 #: Centre and width (hours) of the midday participation dip.
@@ -79,7 +80,7 @@ class DayFleetEnv(gym.Env):
         regulators: bool = False,
         fleet: str = "default",
         profiles: Sequence[str] = DAY_PROFILES,
-        day_variation: bool = False,
+        day_variation: float = 0.0,
     ) -> None:
         from v2gctl.simulation import DaySimulator, Scenario
 
@@ -169,6 +170,8 @@ class DayFleetEnv(gym.Env):
         if self.day_variation:  # drawn only here: the plain env's draws stay as they were
             shift = int(rng.integers(SHIFT_RANGE[0], SHIFT_RANGE[1] + 1))
             dip = float(rng.uniform(*DIP_RANGE))
+            if rng.uniform() >= self.day_variation:
+                shift, dip = 0, 0.0
         shift, dip = int(options.get("shift", shift)), float(options.get("dip", dip))
         #: Today's profile (λ scaled, maybe varied): the forecast a ``day-forecast`` policy sees.
         self.day_profile = vary_profile(self.sim.profile, self.scale, shift, dip)

@@ -60,11 +60,11 @@ class DemoDay:
 
 
 def draw_days(
-    n: int, seed: int, n_profiles: int, scale_range: tuple[float, float], varied: bool = False
+    n: int, seed: int, n_profiles: int, scale_range: tuple[float, float], varied: float = 0.0
 ) -> list[DemoDay]:
-    """``n`` days: profiles in turn, a λ scale (and with ``varied`` a shift and a dip) drawn
-    from ``(seed, i)``, fleet seed ``FIRST_DEMO_SEED + i``. Day ``i`` does not depend on
-    ``n``, so a longer list reuses the cache of a shorter one."""
+    """``n`` days: profiles in turn, a λ scale (and for a share ``varied`` of the days a
+    shift and a dip) drawn from ``(seed, i)``, fleet seed ``FIRST_DEMO_SEED + i``. Day ``i``
+    does not depend on ``n``, so a longer list reuses the cache of a shorter one."""
     from v2gctl.rl.day_env import DIP_RANGE, SHIFT_RANGE
 
     days = []
@@ -75,6 +75,8 @@ def draw_days(
         if varied:
             shift = int(rng.integers(SHIFT_RANGE[0], SHIFT_RANGE[1] + 1))
             dip = round(float(rng.uniform(*DIP_RANGE)), 4)
+            if rng.uniform() >= varied:
+                shift, dip = 0, 0.0
         days.append(DemoDay(i % n_profiles, scale, FIRST_DEMO_SEED + i, shift, dip))
     return days
 
@@ -191,14 +193,27 @@ def transitions(env: Any, played: list[tuple[DemoDay, dict[str, np.ndarray]]]) -
     )
 
 
+#: ``behaviour_clone`` targets: the action itself, or its pre-tanh value (expert actions
+#: clipped to ±PRE_TANH_CLIP first), where a hub at full output is a large target, not a
+#: vanishing gradient at tanh's flat end.
+BC_TARGETS = ("action", "pre-tanh")
+PRE_TANH_CLIP = 0.99
+
+
 def behaviour_clone(
-    model: Any, demos: Transitions, steps: int, seed: int, lr: float = 1e-3
+    model: Any,
+    demos: Transitions,
+    steps: int,
+    seed: int,
+    lr: float = 1e-3,
+    target_space: str = "action",
 ) -> list[float]:
     """Fit SAC's actor so that its deterministic action (tanh of the mean) is the expert's.
 
-    A mean-squared error on the squashed mean, minibatches of 256 drawn from ``seed``; the
-    actor's own optimiser is untouched (SAC's fine-tuning starts from fresh Adam moments).
-    Returns the loss every 100 steps (the curve the docs show).
+    A mean-squared error on the squashed mean (``action``) or on the mean against the
+    expert's ``atanh`` (``pre-tanh``), minibatches of 256 drawn from ``seed``; the actor's own
+    optimiser is untouched (SAC's fine-tuning starts from fresh Adam moments). Returns the
+    loss every 100 steps (the curve the docs show).
     """
     import torch
 
@@ -206,12 +221,16 @@ def behaviour_clone(
     optimiser = torch.optim.Adam(actor.parameters(), lr=lr)
     rng = np.random.default_rng(seed)
     obs = torch.as_tensor(demos.obs)
-    target = torch.as_tensor(np.clip(demos.action, -1.0, 1.0))
+    pre_tanh = target_space == "pre-tanh"
+    clip = PRE_TANH_CLIP if pre_tanh else 1.0
+    target = np.clip(demos.action, -clip, clip)
+    target = torch.as_tensor(np.arctanh(target) if pre_tanh else target)
     losses = []
     for step in range(steps):
         batch = rng.integers(len(demos), size=min(256, len(demos)))
         mean, _, _ = actor.get_action_dist_params(obs[batch])
-        loss = torch.nn.functional.mse_loss(torch.tanh(mean), target[batch])
+        fitted = mean if pre_tanh else torch.tanh(mean)
+        loss = torch.nn.functional.mse_loss(fitted, target[batch])
         optimiser.zero_grad()
         loss.backward()
         optimiser.step()

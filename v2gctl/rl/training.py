@@ -60,14 +60,16 @@ class TrainConfig:
     #: critics with the cloned actor held; ``steps`` may then be 0 (the cloned actor alone).
     demonstrations: int = 0
     bc_steps: int = 3000
+    bc_target: str = "action"
     critic_warmup: int = 0
     #: The oracle's margin above 0.95 pu in the demonstrations (its own default 3e-4): a
     #: cloned actor is off by a few 1e-3 pu, so it must be shown hours fixed with room to spare.
     demo_margin: float = 3e-4
     #: Profiles the day episodes are drawn from (shipped names or CSV paths), and whether
-    #: each day's shape is varied (:func:`v2gctl.rl.day_env.vary_profile`; demonstrations too).
+    #: the share of days whose shape is varied (:func:`v2gctl.rl.day_env.vary_profile`;
+    #: demonstrations too).
     profiles: tuple[str, ...] = ("mild", "aggressive")
-    day_variation: bool = False
+    day_variation: float = 0.0
     #: SAC (paper): actor and critics 2x256 ReLU, lr 3e-4, batch 256, gamma 0.99, buffer 1e6.
     learning_rate: float = 3e-4
     batch_size: int = 256
@@ -90,8 +92,10 @@ class TrainConfig:
                 "0, or a positive day count with --episode day",
             ),
             "bc_steps": (self.bc_steps >= 0, ">= 0"),
+            "bc_target": (self.bc_target in ("action", "pre-tanh"), "action or pre-tanh"),
             "critic_warmup": (self.critic_warmup >= 0, ">= 0"),
             "demo_margin": (0.0 <= self.demo_margin <= 0.05, "in [0, 0.05] pu"),
+            "day_variation": (0.0 <= self.day_variation <= 1.0, "a share in [0, 1]"),
             "seed": (0 <= self.seed < 2**32, "0 .. 2**32 - 1"),
             "batch_size": (self.batch_size >= 1, ">= 1"),
             "buffer_size": (self.buffer_size >= 1, ">= 1"),
@@ -167,7 +171,7 @@ class TrainConfig:
         default = TrainConfig()
         parts = ["v2gctl", "train", "--phase1", "--hubs", ",".join(self.hubs)]
         for f in fields(self):
-            if f.name in ("hubs", "extra", "net_arch", "profiles", "day_variation"):
+            if f.name in ("hubs", "extra", "net_arch", "profiles"):
                 continue
             value = getattr(self, f.name)
             if f.name in ("steps", "seed", "torch_threads") or value != getattr(default, f.name):
@@ -176,8 +180,6 @@ class TrainConfig:
             parts += ["--net-arch", ",".join(str(n) for n in self.net_arch)]
         if self.profiles != default.profiles:
             parts += ["--profiles", ",".join(self.profiles)]
-        if self.day_variation:
-            parts.append("--day-variation")
         return shlex.join(parts)
 
 
@@ -199,7 +201,9 @@ def warm_start(model: Any, config: TrainConfig, cache: Path) -> dict[str, Any]:
     played = demo.load_or_play(env, days, cache, options=options)
     collect_s = time.perf_counter() - start
     expert = demo.transitions(env, played)
-    losses = demo.behaviour_clone(model, expert, config.bc_steps, config.seed)
+    losses = demo.behaviour_clone(
+        model, expert, config.bc_steps, config.seed, target_space=config.bc_target
+    )
     demo.add_to_replay_buffer(model, expert)
     demo.warm_up_critics(model, config.critic_warmup)
     return {
@@ -209,6 +213,7 @@ def warm_start(model: Any, config: TrainConfig, cache: Path) -> dict[str, Any]:
         "transitions": len(expert),
         "expert_mean_day_reward": float(expert.reward.sum() / len(days)),
         "bc_steps": config.bc_steps,
+        "bc_target": config.bc_target,
         "bc_loss_every_100": losses,
         "critic_warmup": config.critic_warmup,
         "collect_or_load_s": round(collect_s, 1),
@@ -435,6 +440,7 @@ def train(
             {
                 "demonstrations": config.demonstrations,
                 "bc_steps": config.bc_steps,
+                "bc_target": config.bc_target,
                 "critic_warmup": config.critic_warmup,
                 "demo_margin": config.demo_margin,
                 "day_variation": config.day_variation,

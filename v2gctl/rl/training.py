@@ -405,7 +405,9 @@ def train(
             verbose=0,
         )
         if config.demonstrations:
+            begun = time.perf_counter()
             warm = warm_start(model, config, demo_cache or DEMO_CACHE)
+            warm["warm_start_wall_s"] = round(time.perf_counter() - begun, 1)
             write_json(run / "warm_start.json", warm)
     remaining = config.steps - model.num_timesteps
     checkpoints = _checkpoint_callback(config.checkpoint_every, run / "checkpoints")
@@ -465,9 +467,17 @@ def train(
         "resumed": resume,
         "train_wall_s": round(wall, 1),
     }
+    warm_file = run / "warm_start.json"
+    if config.demonstrations and warm_file.is_file():
+        warm = json.loads(warm_file.read_text(encoding="utf-8"))
+        # demonstrations played (or read from the cache) + cloning + SAC: the whole run
+        metadata["warm_start_wall_s"] = warm["warm_start_wall_s"]
+        metadata["train_wall_s"] = round(wall + warm["warm_start_wall_s"], 1)
     policy_json = save_policy(model, run / "policy", metadata)[1]
     if int(model.num_timesteps) > 0:
         write_training_curve(run / "monitor.csv", run / "training_curve.png")
+    elif warm_file.is_file():
+        write_cloning_curve(warm_file, run / "training_curve.png")
     done = max(remaining, 0)
     return TrainResult(run, policy_json, int(model.num_timesteps), wall, done / max(wall, 1e-9))
 
@@ -498,6 +508,26 @@ def write_training_curve(monitor_csv: Path, figure: Path) -> None:
     ax_v.set_ylabel("steps with a violation, %")
     ax_v.set_xlabel("environment steps")
     fig.suptitle("SAC phase 1: training curve")
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=120, metadata={"Software": None})
+    atomic_write_bytes(figure, buffer.getvalue())
+
+
+def write_cloning_curve(warm_start_json: Path, figure: Path) -> None:
+    """A warm start's behaviour-cloning loss against its steps (a run without SAC steps)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    warm = json.loads(warm_start_json.read_text(encoding="utf-8"))
+    losses = warm["bc_loss_every_100"]
+    steps = [min(100 * i, warm["bc_steps"] - 1) for i in range(len(losses))]
+    fig = Figure(figsize=(7, 3.5), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    ax.semilogy(steps, losses, lw=1.5)
+    ax.set_xlabel("behaviour-cloning step (minibatch of 256)")
+    ax.set_ylabel("MSE to the oracle's action")
+    fig.suptitle(f"Warm start: {len(warm['days'])} oracle days, {warm['transitions']} steps")
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=120, metadata={"Software": None})
     atomic_write_bytes(figure, buffer.getvalue())

@@ -9,20 +9,28 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from v2gctl.errors import ConfigError
-from v2gctl.rl.observations import OBSERVATIONS, centered_observation, get_observation
+from v2gctl.profiles import load_profile
+from v2gctl.rl.observations import (
+    FORECAST_HOURS,
+    OBSERVATIONS,
+    centered_observation,
+    get_observation,
+)
 
 voltages = arrays(np.float64, st.integers(1, 40), elements=st.floats(0.3, 1.3))
 
 
 @given(voltages, st.floats(0.1, 4.0))
 def test_every_observation_is_float32_and_one_entry_per_node(v, lam):
-    """Voltage-only observations: one entry per node; day-fleet adds the hour and 2 per hub."""
-    p_max = np.array([500.0, 300.0])
+    """Voltage-only observations: one entry per node; day-fleet adds the hour and 2 per hub,
+    day-forecast also λ and participation now and for the coming hours."""
+    p_max, profile = np.array([500.0, 300.0]), load_profile("mild")
     for name, fn in OBSERVATIONS.items():
-        obs = fn(v, lam, hour=5, fleet=None, p_max_kw=p_max)
+        obs = fn(v, lam, hour=5, fleet=None, p_max_kw=p_max, profile=profile)
         assert obs.dtype == np.float32
-        extra = 1 + 2 * len(p_max) if name == "day-fleet" else 0
-        assert obs.shape == (v.size + extra,)
+        extra = {"day-fleet": 1 + 2 * len(p_max), "day-forecast": 3 + 2 * len(p_max)}
+        extra["day-forecast"] += 2 * FORECAST_HOURS
+        assert obs.shape == (v.size + extra.get(name, 0),)
 
 
 def test_centered_maps_the_band_onto_minus_one_to_one():
@@ -37,5 +45,5 @@ def test_centered_preserves_the_order_of_voltages(v):
 
 
 def test_unknown_observation_names_the_valid_ones():
-    with pytest.raises(ConfigError, match="centered, day-fleet, paper"):
+    with pytest.raises(ConfigError, match="centered, day-fleet, day-forecast, paper"):
         get_observation("pixels")

@@ -116,6 +116,16 @@ def test_an_expert_day_is_the_oracles_day_in_the_simulator(oracle_day):
     assert np.allclose(env.hourly_means, means, atol=1e-6)
 
 
+def test_an_expert_day_does_not_depend_on_the_days_played_before_it():
+    """OpenDSS warm-starts from its history; a cached day must be the same in any process."""
+    day = demo.DemoDay(profile=1, scale=1.05, fleet_seed=1234, shift=3, dip=0.3)
+    fresh = demo.play_expert_day(DayFleetEnv(hubs=FIVE), day, "droop")
+    used = DayFleetEnv(hubs=FIVE)
+    demo.play_expert_day(used, demo.DemoDay(1, 0.9, 99), "droop")  # the same engine
+    again = demo.play_expert_day(used, day, "droop")
+    assert all(np.array_equal(fresh[f], again[f]) for f in demo.FIELDS)
+
+
 def test_cached_days_rebuild_the_envs_own_observations(oracle_day):
     env, day, played, cache = oracle_day
     again = demo.load_or_play(env, [day], cache)  # from the cache: no oracle run

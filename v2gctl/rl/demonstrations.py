@@ -88,6 +88,8 @@ def play_expert_day(
     ``options``) and return its raw rows."""
     from v2gctl.controllers.registry import build
 
+    for sim in env.sims:  # OpenDSS keeps traces of earlier days: a day must not depend on them
+        sim.engine.recompile()
     env.reset(options=vars(day))
     controller = build(expert, env.controller_context(), options or {})
     controller.reset(day.fleet_seed)

@@ -57,8 +57,10 @@ def test_hour_optimum_is_feasible_and_no_worse_than_idle(engine, lam, p, s_share
     assert (sol.x[:n] >= -1e-9).all() and (sol.x[:n] <= p + 1e-9).all()
     assert (np.abs(sol.x[n:]) <= 400.0 + 1e-9).all()
     assert (np.hypot(sol.x[:n], sol.x[n:]) <= s_cap + 1e-6).all()
-    # What is returned is what OpenDSS gives for it, and never worse than doing nothing.
-    assert solve_at(engine, sol.x) == pytest.approx(sol.voltages, abs=1e-6)
+    # What is returned is what OpenDSS gives for it (to a few times the power-flow tolerance
+    # of 1e-6 pu: a re-solve starts from another point; hypothesis found 1.1e-6), and never
+    # worse than doing nothing.
+    assert solve_at(engine, sol.x) == pytest.approx(sol.voltages, abs=5e-6)
     assert sol.violation <= violation(v_idle, 0.9503, cap) + 1e-9
     assert sol.voltages.max() <= cap.max() + 1e-4
 

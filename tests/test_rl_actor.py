@@ -63,23 +63,23 @@ def test_numpy_actor_acts_as_the_torch_actor_on_the_shipped_days(meta_path):
             )
             controller = sim.make_controller("sac", {"policy": str(meta_path)})
             act = controller.act
-            controller.act = lambda obs, act=act: seen.append(obs) or act(obs)
+            day = sim.profile  # the forecast a day-forecast policy sees
+            controller.act = lambda obs, act=act, day=day: seen.append((obs, day)) or act(obs)
             sim.run(controller)
     worst = 0.0
-    for obs in seen:
-        x = policy.observation(
-            obs.node_voltages_pu, obs.load_multiplier, hour=obs.hour, fleet=obs.fleet
-        )
+    for obs, day in seen:
+        where = {"hour": obs.hour, "fleet": obs.fleet, "profile": day}
+        x = policy.observation(obs.node_voltages_pu, obs.load_multiplier, **where)
         with torch.no_grad():
             want = actor(torch.as_tensor(x[None]), deterministic=True).numpy()[0]
-        got = policy.act(obs.node_voltages_pu, obs.load_multiplier, hour=obs.hour, fleet=obs.fleet)
+        got = policy.act(obs.node_voltages_pu, obs.load_multiplier, **where)
         worst = max(worst, float(np.abs(got.ravel() - want).max()))
     assert len(seen) >= 4 * 17 and worst <= 1e-6
 
 
 def test_a_run_with_only_its_pt_still_loads(tmp_path):
     """Run folders written before the .safetensors copy: the .pt is read (through torch)."""
-    source = SHIPPED[0]
+    source = shipped_dir("policies") / "ieee34-890-844-832-830-860.json"
     shutil.copy(source, tmp_path / "old.json")
     shutil.copy(source.with_suffix(".pt"), tmp_path / "old.pt")
     old, shipped = load_policy(tmp_path / "old.json"), load_policy(source)
@@ -96,7 +96,7 @@ def test_broken_weights_are_config_errors_naming_the_file(tmp_path):
     )
     with pytest.raises(ConfigError, match=r"cut\.safetensors cannot be read"):
         load_policy(tmp_path / "cut.json")
-    five = next(p for p in SHIPPED if len(read_metadata(p)["hubs"]) == 5)
+    five = shipped_dir("policies") / "ieee34-890-844-832-830-860.json"  # same observation
     shutil.copy(five.with_suffix(".safetensors"), tmp_path / "cut.safetensors")
     with pytest.raises(ConfigError, match=r"layer mu is \(10, 256\).*expected \(2, 256\)"):
         load_policy(tmp_path / "cut.json")

@@ -189,20 +189,32 @@ class LoadedPolicy:
         *,
         hour: int = 0,
         fleet: Any = None,
+        profile: Any = None,
     ) -> np.ndarray:
         """Deterministic action (n_hubs, 2) for one idle-solve voltage vector (and, for the
-        ``day-fleet`` observation, the hour and the fleet view)."""
-        obs = self.observation(voltages_pu, load_multiplier, hour=hour, fleet=fleet)
+        ``day-fleet`` observation, the hour and the fleet view; ``day-forecast``: the day's
+        profile too, the forecast)."""
+        obs = self.observation(
+            voltages_pu, load_multiplier, hour=hour, fleet=fleet, profile=profile
+        )
         return np.clip(self.actor(obs), -1.0, 1.0).reshape(-1, 2)
 
     def observation(
-        self, voltages_pu: np.ndarray, load_multiplier: float, *, hour: int = 0, fleet: Any = None
+        self,
+        voltages_pu: np.ndarray,
+        load_multiplier: float,
+        *,
+        hour: int = 0,
+        fleet: Any = None,
+        profile: Any = None,
     ) -> np.ndarray:
         """The actor's float32 input, built and clipped exactly as in training."""
         fn = get_observation(self.metadata["observation"])
         lo, hi = OBSERVATION_BOUNDS[self.metadata["observation"]]
         p_max = np.full(len(self.metadata["hubs"]), float(self.metadata.get("p_max_kw", 500.0)))
-        raw = fn(voltages_pu, load_multiplier, hour=hour, fleet=fleet, p_max_kw=p_max)
+        raw = fn(
+            voltages_pu, load_multiplier, hour=hour, fleet=fleet, p_max_kw=p_max, profile=profile
+        )
         return np.clip(raw, lo, hi).astype(np.float32)
 
 

@@ -3,9 +3,9 @@
 Run: ``python benchmarks/bench_big_feeder.py [--repeats 5] [--hubs auto:20] [--write]``.
 One process, interleaved repeats of:
 
-* the floor: one OpenDSS context (reused, cleared) compiles the feeder with the same hub generators, then
-  each hour sets λ, idles the hubs, solves and reads every node voltage, and in the V2G hours
-  sets the setpoints v2gctl dispatched, solves and reads again (48 solves at most);
+* the floor: one OpenDSS context (reused, cleared) compiles the feeder with the same hub
+  generators, then each hour sets λ, idles the hubs, solves and reads every node voltage, and
+  in the V2G hours sets the setpoints v2gctl dispatched, solves and reads again (48 solves at most);
 * v2gctl: ``DaySimulator`` built from the scenario (compile included) and ``run`` with the
   open-loop droop (one action per hour), no EV limits, the aggressive day at load scale 0.4,
   and with ``--write`` also ``write_day`` into a temporary folder.

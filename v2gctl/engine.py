@@ -4,7 +4,8 @@ One :class:`FeederEngine` owns one OpenDSS context (``dss.NewContext()``) for it
 several engines live side by side in one process and never share state. OpenDSS never frees a
 context, so a recompile (``clear`` + ``compile``) reuses the engine's own: a context per compile
 grew a training run by ~2 MB per episode; and a collected engine hands its context to the
-next engine of the process (a pool), so building simulators in a loop stays flat too. The engine compiles the master file once, without
+next engine of the process (a pool), so building simulators in a loop stays flat too. The
+engine compiles the master file once, without
 changing the working directory, adds the V2G hubs as three-phase generators, and in the hot path
 sets the load multiplier and hub setpoints through the direct API, solves, checks convergence
 after every solve, and recovers (a flat start, or else a recompile, then a ramp of the setpoints

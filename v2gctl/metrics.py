@@ -47,42 +47,56 @@ def metric_node_indices(which: str, base_kv_ll: Sequence[float]) -> np.ndarray:
 
 def hourly_metrics(voltages: np.ndarray, node_names: Sequence[str]) -> dict[str, np.ndarray]:
     """Per-hour figures from a (hours x nodes) matrix of per-unit voltages."""
-    v = np.asarray(voltages, dtype=float)
-    worst = np.argmax(np.maximum(V_MIN - v, v - V_MAX), axis=1)
-    names = np.asarray(node_names, dtype=object)
-    return {
-        "feeder_mean_pu": v.mean(axis=1),
-        "node_min_pu": v.min(axis=1),
-        "node_max_pu": v.max(axis=1),
-        "nodes_below": (v < V_MIN).sum(axis=1),
-        "nodes_above": (v > V_MAX).sum(axis=1),
-        "worst_node": names[worst],
-    }
+    return day_metrics(voltages, node_names)[0]
 
 
 def day_summary(voltages: np.ndarray, node_names: Sequence[str]) -> dict[str, object]:
     """The day's summary: the paper's Mean/Min/Max/violation hours, then node-level figures."""
+    return day_metrics(voltages, node_names)[1]
+
+
+def day_metrics(
+    voltages: np.ndarray, node_names: Sequence[str]
+) -> tuple[dict[str, np.ndarray], dict[str, object]]:
+    """:func:`hourly_metrics` and :func:`day_summary` from one pass over the matrix.
+
+    The simulator asks for both every day, and the day's figures follow from the hours'
+    (the least of the hourly minima is the minimum; the worst node-hour, the first in
+    row-major order as ``np.argmax`` of the whole matrix finds it, is the first hour whose
+    worst node deviates most), so the matrix is reduced once.
+    """
     v = np.asarray(voltages, dtype=float)
-    hourly_mean = v.mean(axis=1)
     deviation = np.maximum(V_MIN - v, v - V_MAX)
-    hour, node = np.unravel_index(np.argmax(deviation), v.shape)
-    outside = (v < V_MIN) | (v > V_MAX)
-    bus_of = [n.split(".")[0] for n in node_names]
-    return {
+    worst = np.argmax(deviation, axis=1)
+    below, above = (v < V_MIN).sum(axis=1), (v > V_MAX).sum(axis=1)
+    hourly_mean, hourly_min, hourly_max = v.mean(axis=1), v.min(axis=1), v.max(axis=1)
+    hourly = {
+        "feeder_mean_pu": hourly_mean,
+        "node_min_pu": hourly_min,
+        "node_max_pu": hourly_max,
+        "nodes_below": below,
+        "nodes_above": above,
+        "worst_node": np.asarray(node_names, dtype=object)[worst],
+    }
+    hour = int(np.argmax(deviation[np.arange(len(v)), worst]))
+    node = int(worst[hour])
+    outside = below + above  # a node cannot be both below V_MIN and above V_MAX
+    summary = {
         "mean": round(float(hourly_mean.mean()), 6),
         "min": round(float(hourly_mean.min()), 6),
         "max": round(float(hourly_mean.max()), 6),
         "violation_hours": int((hourly_mean < V_MIN).sum()),
-        "node_min_pu": round(float(v.min()), 6),
-        "node_max_pu": round(float(v.max()), 6),
+        "node_min_pu": round(float(hourly_min.min()), 6),
+        "node_max_pu": round(float(hourly_max.max()), 6),
         "node_hours_outside": int(outside.sum()),
-        "hours_with_node_outside": int(outside.any(axis=1).sum()),
+        "hours_with_node_outside": int(np.count_nonzero(outside)),
         "worst_node": str(node_names[node]),
-        "worst_bus": bus_of[node],
-        "worst_hour": int(hour),
+        "worst_bus": str(node_names[node]).split(".")[0],
+        "worst_hour": hour,
         "worst_node_pu": round(float(v[hour, node]), 6),
-        "collapse_hours": int((v < COLLAPSE_PU).any(axis=1).sum()),
+        "collapse_hours": int((hourly_min < COLLAPSE_PU).sum()),
     }
+    return hourly, summary
 
 
 def collapse_warning(

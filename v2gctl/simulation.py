@@ -25,7 +25,7 @@ from v2gctl.controllers.registry import describe_controller
 from v2gctl.engine import FeederEngine, HubModel
 from v2gctl.errors import ConfigError, PluginError, SolveError, V2GError
 from v2gctl.hubs import DEFAULT_P_MAX_KW, DEFAULT_Q_MAX_KVAR, Hub, connect_hubs
-from v2gctl.metrics import day_summary, hourly_metrics, metric_node_indices
+from v2gctl.metrics import day_metrics, metric_node_indices
 from v2gctl.multiday import MAX_DAYS
 from v2gctl.profiles import DayProfile, load_profile
 from v2gctl.resources import resolve_feeder
@@ -36,6 +36,9 @@ from v2gctl.supply import HubSupply, make_supply
 MAX_INNER_ITERATIONS = 500
 #: Floor of the closed-loop step size, which halves whenever the residual stops shrinking.
 MIN_DAMPING = 1 / 64
+#: numpy combines an array with a 0-d float64 array faster than with a Python float (same
+#: result): the action check and the open-loop step use these every control step.
+_MINUS_ONE, _ZERO, _ONE = np.array(-1.0), np.array(0.0), np.array(1.0)
 
 
 @dataclass(frozen=True)
@@ -269,7 +272,7 @@ class DaySimulator:
         if not getattr(controller, "closed_loop", False):
             # Open loop: one undamped step from idle, 0 + 1 * (wanted - 0) == wanted, except
             # that the sum turned -0.0 into 0.0, as ``+ 0.0`` does.
-            action = self._request(controller, hour, lam, v_idle, 0) + 0.0
+            action = self._request(controller, hour, lam, v_idle, 0) + _ZERO
             dispatch, v = self._dispatch(action)
             return v, action, dispatch, 1, True
         v = v_idle
@@ -367,9 +370,9 @@ class DaySimulator:
         if self.scenario.metric_nodes != "all":
             chosen = self._metric_nodes
             metric_v, metric_names = volts[:, chosen], tuple(node_names[i] for i in chosen)
-        for key, values in hourly_metrics(metric_v, metric_names).items():
+        hourly, summary = day_metrics(metric_v, metric_names)
+        for key, values in hourly.items():
             columns[key] = _per_row(values, n_hubs)
-        summary = day_summary(metric_v, metric_names)
         summary["metric_nodes"] = self.scenario.metric_nodes
         summary.update(self.supply.summary())
         grid_p = per_hub["p_grid_kw"]
@@ -447,16 +450,20 @@ def _checked_action(action: object, n_hubs: int) -> np.ndarray:
         a = np.asarray(action)
     except Exception:  # ragged lists, objects whose __array__ raises
         a = np.empty(0, dtype=object)
-    expected = f"expected a real array of shape ({n_hubs}, 2)" + (" or (2,)" if n_hubs == 1 else "")
     if a.dtype.kind not in "iuf":
-        raise PluginError(f"it returned {_shown(action)} (dtype {a.dtype}); {expected}")
+        raise PluginError(f"it returned {_shown(action)} (dtype {a.dtype}); {_expected(n_hubs)}")
     if a.shape != (n_hubs, 2) and not (n_hubs == 1 and a.shape == (2,)):
-        raise PluginError(f"it returned an action of shape {a.shape}; {expected}")
+        raise PluginError(f"it returned an action of shape {a.shape}; {_expected(n_hubs)}")
     a = a.astype(float, copy=False).reshape(n_hubs, 2)
     # A finite a . a proves every entry finite; only huge finite values need the full check.
     if not (math.isfinite(np.vdot(a, a)) or np.isfinite(a).all()):
         raise PluginError(f"it returned a non-finite action {a.tolist()}")
-    return np.minimum(np.maximum(a, -1.0), 1.0)
+    return np.minimum(np.maximum(a, _MINUS_ONE), _ONE)
+
+
+def _expected(n_hubs: int) -> str:
+    """What :func:`_checked_action` accepts (built for the error only: a day checks hundreds)."""
+    return f"expected a real array of shape ({n_hubs}, 2)" + (" or (2,)" if n_hubs == 1 else "")
 
 
 def _shown(value: object) -> str:

@@ -80,6 +80,10 @@ class RatedSupply:
         return None
 
     def limit(self, p_req_kw: np.ndarray, q_req_kvar: np.ndarray) -> Dispatch:
+        if is_idle(p_req_kw, q_req_kvar):  # clipping would keep the zeros (and their signs)
+            return Dispatch(
+                np.array(p_req_kw, dtype=float), np.array(q_req_kvar, dtype=float), self._met
+            )
         p = np.minimum(np.maximum(p_req_kw, self._p_min), self.p_max)
         q = np.minimum(np.maximum(q_req_kvar, self._q_min), self.q_max)
         return Dispatch(p, q, self._met)
@@ -96,6 +100,15 @@ class RatedSupply:
             "energy_discharged_kwh": round(float(energy[energy > 0].sum()), 6),
             "energy_charged_kwh": round(float(-energy[energy < 0].sum()), 6) + 0.0,
         }
+
+
+def is_idle(p_req_kw: np.ndarray, q_req_kvar: np.ndarray) -> bool:
+    """Whether a request asks for nothing (zeros of either sign): the common case of ``limit``.
+
+    ``np.count_nonzero`` is several times cheaper than ``ndarray.any`` on a few hubs, and
+    agrees with it (-0.0 counts as zero, nan does not).
+    """
+    return not (np.count_nonzero(p_req_kw) or np.count_nonzero(q_req_kvar))
 
 
 def make_supply(hubs: tuple[Hub, ...], fleet: str | None, *, seed: int = 0) -> HubSupply:

@@ -31,6 +31,7 @@ from __future__ import annotations
 import numpy as np
 
 from v2gctl.fleet.config import FleetConfig
+from v2gctl.supply import is_idle
 
 
 def hub_dispatch(
@@ -44,7 +45,7 @@ def hub_dispatch(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(P_sup kW, Q_sup kvar, rho) per hub for a request; positive P into the grid."""
     p, q = np.asarray(p_req_kw, dtype=float), np.asarray(q_req_kvar, dtype=float)
-    if not (p.any() or q.any()):  # nothing asked: clipping would keep the zeros
+    if is_idle(p, q):  # nothing asked: clipping would keep the zeros
         return p.copy(), q.copy(), np.ones(p.shape)
     # np.minimum(np.maximum(...)) is np.clip (signed zeros and nan alike), at a third of the cost.
     p = np.minimum(np.maximum(p, -p_max_kw), p_max_kw)

@@ -117,6 +117,8 @@ class AgeingState:
     def __init__(self, u_cal: np.ndarray, u_cyc: np.ndarray) -> None:
         self.u_cal, self.u_cyc = u_cal, u_cyc
         self._q_cyc = np.sqrt(u_cyc)
+        #: The last calendar step and what it was computed from (see :meth:`advance`).
+        self._calendar_for: tuple = (None, None)
 
     @classmethod
     def from_losses(cls, cal_loss: np.ndarray, cyc_loss: np.ndarray) -> AgeingState:
@@ -141,12 +143,21 @@ class AgeingState:
         t_c: float,
     ) -> None:
         """Age by one step of ``dt_h`` hours at mean SOC ``soc_mean``, depth of discharge
-        ``dod`` and pack throughput ``throughput_kwh`` kWh (both ``None``: nothing moved)."""
+        ``dod`` and pack throughput ``throughput_kwh`` kWh (both ``None``: nothing moved).
+
+        Arrays given are not changed in place afterwards (the fleet replaces its SOC): a step
+        at the very ``soc_mean`` array of the last one (hours in which nothing moves) reuses
+        its calendar step.
+        """
         c = _step_constants(capacity_kwh, dt_h, t_c)
-        # Calendar: alpha**(4/3) * days. alpha = max(CAL_A * V + CAL_B, 0) * arrhenius, with
-        # V linear in SOC: the constants are folded, and x**(4/3) is x * cbrt(x).
-        x = np.maximum(c.cal_slope * soc_mean + c.cal_offset, _ZERO)
-        self.u_cal = self.u_cal + x * np.cbrt(x) * c.cal_scale
+        last_soc, step = self._calendar_for
+        if last_soc is not soc_mean or step[0] is not c:
+            # Calendar: alpha**(4/3) * days. alpha = max(CAL_A * V + CAL_B, 0) * arrhenius,
+            # with V linear in SOC: the constants are folded, and x**(4/3) is x * cbrt(x).
+            x = np.maximum(c.cal_slope * soc_mean + c.cal_offset, _ZERO)
+            step = (c, x * np.cbrt(x) * c.cal_scale)
+            self._calendar_for = (soc_mean, step)
+        self.u_cal = self.u_cal + step[1]
         if throughput_kwh is not None:
             # Cycle: beta**2 * Ah of the reference cell (the EV's equivalent full cycles).
             dv = c.cyc_slope * soc_mean + c.cyc_offset  # V - CYC_V0

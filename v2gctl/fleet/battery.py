@@ -54,6 +54,15 @@ class PackModel:
         self._amps = (-cells * cfg.cell_v_min / r, cells * cfg.cell_v_max / r)
         self._kilo_ohm = (-r / 1000.0, r / 1000.0)
         self._energy = (_poly(cfg, cfg.soc_min), _poly(cfg, cfg.soc_max))
+        self._rows_by_shape: dict[tuple[int, ...], tuple[np.ndarray, ...]] = {}
+
+    def _row_constants(self, shape: tuple[int, ...]) -> tuple[np.ndarray, ...]:
+        """The row constants of :meth:`capability` for packs of ``shape`` (one lookup an hour)."""
+        rows = self._rows_by_shape.get(shape)
+        if rows is None:
+            values = (self._per_ohm, self._amps, self._kilo_ohm, self._energy, (1.0, -1.0))
+            rows = self._rows_by_shape[shape] = tuple(_rows(v, shape) for v in values)
+        return rows
 
     def ocv(self, soc: np.ndarray) -> np.ndarray:
         """Pack open-circuit voltage, V."""
@@ -85,14 +94,14 @@ class PackModel:
         with the divisions by ``r`` and by 1000 folded into the row constants.
         """
         ocv = self.ocv(soc)
-        shape = ocv.shape
+        per_ohm, amps, kilo_ohm, energy, sign = self._row_constants(ocv.shape)
         # Current: [min(i_rate, (ocv - v_min) / r), min(i_rate, (v_max - ocv) / r)], >= 0.
-        i = ocv * _rows(self._per_ohm, shape) + _rows(self._amps, shape)
+        i = ocv * per_ohm + amps
         i = np.maximum(np.minimum(self._i_rate * soh, i), _ZERO)
         # Power at the terminal voltage, kW: [(ocv - i*r) * i, (ocv + i*r) * i] / 1000.
-        p = (ocv * _MILLI + i * _rows(self._kilo_ohm, shape)) * i
+        p = (ocv * _MILLI + i * kilo_ohm) * i
         # Energy a whole step may move: [e - e(soc_min), e(soc_max) - e], >= 0.
-        e = np.maximum((stored - k * _rows(self._energy, shape)) * _rows((1.0, -1.0), shape), _ZERO)
+        e = np.maximum((stored - k * energy) * sign, _ZERO)
         if dt_h != 1.0:  # x / 1.0 == x exactly: the usual hour skips the division
             e = e / dt_h
         return np.minimum(p, e)

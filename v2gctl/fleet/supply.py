@@ -19,7 +19,7 @@ from v2gctl.controllers.base import FleetView
 from v2gctl.fleet import ageing, allocation, availability, battery
 from v2gctl.fleet.config import FleetConfig
 from v2gctl.hubs import Hub
-from v2gctl.supply import Dispatch
+from v2gctl.supply import Dispatch, is_idle
 
 
 class FleetSupply:
@@ -172,12 +172,12 @@ class FleetSupply:
         cfg = self.cfg
         k, stored = self._stored_kwh()
         e_drive = self._driving_kwh(dt_h, k, stored)
-        if dispatch.p_kw.any() or dispatch.q_kvar.any():
+        if not is_idle(dispatch.p_kw, dispatch.q_kvar):
             p_hub = allocation.battery_power_kw(cfg, dispatch.p_kw, dispatch.q_kvar)
             p_hub = np.minimum(np.maximum(p_hub, -self.p_ch_avail), self.p_dis_avail)
         else:  # the formula gives +0.0 for a zero delivery
             p_hub = self._no_energy
-        if p_hub.any():
+        if p_hub is not self._no_energy and np.count_nonzero(p_hub):
             e_v2g = allocation.split_over_evs(p_hub, self.cap_dis, self.cap_ch, self.soc, self.soh)
             e_v2g *= dt_h
             moved = e_v2g if e_drive is None else e_v2g + e_drive
@@ -187,7 +187,9 @@ class FleetSupply:
         if moved is not None:  # else no energy moved: SOC stays exactly where it is
             soc1 = self._soc_step(k, stored, moved, v2g=e_v2g is not None)
         self.wear.advance(
-            0.5 * (soc0 + soc1),
+            # 0.5 * (s + s) is s exactly: an hour that moves nothing ages at the SOC it holds
+            # (the same array hour after hour, which the calendar step caches on).
+            soc0 if soc1 is soc0 else 0.5 * (soc0 + soc1),
             None if moved is None else self.soc_hi - self.soc_lo,
             None if moved is None else np.abs(moved),
             capacity_kwh=cfg.capacity_kwh,
@@ -265,10 +267,14 @@ class FleetSupply:
         """
         if self._sums_for != len(self._log):
             zero = np.zeros((len(self._log), *self.shape))
-            v2g = _stacked([h.e_v2g for h in self._log], zero)
-            drive = _stacked([h.e_drive for h in self._log], zero)
-            sums = np.maximum(v2g, 0.0).sum(axis=2), np.maximum(-v2g, 0.0).sum(axis=2)
-            self._sums = (*sums, drive.sum(axis=2))
+            v2g = [h.e_v2g for h in self._log]
+            drive = _stacked([h.e_drive for h in self._log], zero).sum(axis=2)
+            if all(x is None for x in v2g):  # no V2G all day: np.maximum(-0.0, 0.0) is +0.0
+                self._sums = (zero[:, :, 0].copy(), zero[:, :, 0].copy(), drive)
+            else:
+                v2g = _stacked(v2g, zero)
+                sums = np.maximum(v2g, 0.0).sum(axis=2), np.maximum(-v2g, 0.0).sum(axis=2)
+                self._sums = (*sums, drive)
             self._sums_for = len(self._log)
         return self._sums
 
@@ -287,10 +293,10 @@ class FleetSupply:
             "energy_charged_kwh": round(float(into.sum(axis=0).sum()), 6),
             "driving_energy_kwh": round(float(drive.sum(axis=0).sum()), 6),
             "overnight_charge_kwh": round(float(self.overnight_kwh.sum()), 6),
-            "start_mean_soc": round(float(self.soc_start.mean()), 6),
-            "end_mean_soc": round(float(self.soc.mean()), 6),
-            "soh_loss": float((self.soh_start - self.soh).mean()),
-            "end_mean_soh": round(float(self.soh.mean()), 8),
+            "start_mean_soc": round(_mean(self.soc_start), 6),
+            "end_mean_soc": round(_mean(self.soc), 6),
+            "soh_loss": _mean(self.soh_start - self.soh),
+            "end_mean_soh": round(_mean(self.soh), 8),
             "evs": int(self.soc.size),
         }
 
@@ -337,7 +343,12 @@ def _stacked(hours: list[np.ndarray | None], zero: np.ndarray) -> np.ndarray:
 
 def _masked_mean(x: np.ndarray, mask: np.ndarray, n: np.ndarray) -> np.ndarray:
     total = (x * mask).sum(axis=-1)
-    if n.all():  # every hub has EVs plugged in: no 0 / 0 to silence and replace
+    if n.all():  # every hub has EVs plugged in: no 0 / 0 to skip
         return total / n
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(n > 0, total / n, np.nan)
+    # nan where nobody is plugged in; dividing only where n > 0 needs no np.errstate.
+    return np.divide(total, n, out=np.full(total.shape, np.nan), where=n > 0)
+
+
+def _mean(x: np.ndarray) -> float:
+    """``float(x.mean())`` (numpy's mean is this sum over this count) without its overhead."""
+    return float(x.sum() / x.size)

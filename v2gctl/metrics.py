@@ -82,7 +82,7 @@ def day_metrics(
     node = int(worst[hour])
     outside = below + above  # a node cannot be both below V_MIN and above V_MAX
     summary = {
-        "mean": round(float(hourly_mean.mean()), 6),
+        "mean": round(float(hourly_mean.sum() / hourly_mean.size), 6),  # hourly_mean.mean()
         "min": round(float(hourly_mean.min()), 6),
         "max": round(float(hourly_mean.max()), 6),
         "violation_hours": int((hourly_mean < V_MIN).sum()),

@@ -223,8 +223,9 @@ class DaySimulator:
             except SolveError as exc:
                 raise SolveError(f"hour {hour}: {exc}") from None
             volts[hour] = v
-            setpoints[hour, 0], setpoints[hour, 1] = dispatch.p_kw, dispatch.q_kvar
-            grid[hour] = engine.hub_output()
+            if active:  # else the hubs idle: their rows keep the zeros they start with
+                setpoints[hour, 0], setpoints[hour, 1] = dispatch.p_kw, dispatch.q_kvar
+                grid[hour] = engine.hub_output()
             np.matmul(self._hub_mean, v, out=hub_v[hour])
             supply.commit(dispatch, 1.0)
             if progress:

@@ -1,0 +1,113 @@
+"""The hot path's shortcuts give the very bits of the plain computation they replace.
+
+Each shortcut (day metrics in one pass, idle requests, the calendar step reused while SOC
+holds, a day without V2G energy) is compared, byte for byte, with the formula it skips.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from v2gctl.fleet import ageing
+from v2gctl.fleet.config import load_fleet
+from v2gctl.fleet.supply import FleetSupply
+from v2gctl.hubs import Hub
+from v2gctl.metrics import COLLAPSE_PU, V_MAX, V_MIN, day_metrics
+from v2gctl.supply import Dispatch, RatedSupply, is_idle
+
+# Voltages on a coarse grid, so that ties (two nodes or hours equally bad) are common.
+_VOLTS = hnp.arrays(
+    float,
+    st.tuples(st.integers(1, 6), st.integers(1, 7)),
+    elements=st.sampled_from([0.4, 0.9, 0.95, 0.97, 1.0, 1.05, 1.06]),
+)
+
+
+def _plain_summary(v: np.ndarray, names: list[str]) -> dict:
+    """The summary as it was computed before it shared the hourly reductions."""
+    hourly_mean = v.mean(axis=1)
+    hour, node = np.unravel_index(np.argmax(np.maximum(V_MIN - v, v - V_MAX)), v.shape)
+    outside = (v < V_MIN) | (v > V_MAX)
+    return {
+        "mean": round(float(hourly_mean.mean()), 6),
+        "min": round(float(hourly_mean.min()), 6),
+        "max": round(float(hourly_mean.max()), 6),
+        "violation_hours": int((hourly_mean < V_MIN).sum()),
+        "node_min_pu": round(float(v.min()), 6),
+        "node_max_pu": round(float(v.max()), 6),
+        "node_hours_outside": int(outside.sum()),
+        "hours_with_node_outside": int(outside.any(axis=1).sum()),
+        "worst_node": names[node],
+        "worst_bus": names[node].split(".")[0],
+        "worst_hour": int(hour),
+        "worst_node_pu": round(float(v[hour, node]), 6),
+        "collapse_hours": int((v < COLLAPSE_PU).any(axis=1).sum()),
+    }
+
+
+@settings(max_examples=200, deadline=None)
+@given(_VOLTS)
+def test_day_metrics_match_the_plain_formulas(v):
+    names = [f"b{i // 3}.{i % 3 + 1}" for i in range(v.shape[1])]
+    hourly, summary = day_metrics(v, names)
+    plain = _plain_summary(v, names)
+    assert summary == plain
+    assert [type(x) for x in summary.values()] == [type(x) for x in plain.values()]
+    worst = np.argmax(np.maximum(V_MIN - v, v - V_MAX), axis=1)
+    assert list(hourly["worst_node"]) == [names[i] for i in worst]
+    assert hourly["feeder_mean_pu"].tobytes() == v.mean(axis=1).tobytes()
+
+
+def test_is_idle_agrees_with_any():
+    for p, q, idle in [
+        ([0.0], [-0.0], True),
+        ([-0.0, 0.0], [0.0, 0.0], True),
+        ([0.0], [np.nan], False),
+        ([1e-300], [0.0], False),
+        (0.0, 0.0, True),
+    ]:
+        assert is_idle(np.asarray(p), np.asarray(q)) is idle
+        assert idle is not (np.any(p) or np.any(q))
+
+
+def test_rated_idle_request_keeps_its_signed_zeros_and_owns_them():
+    supply = RatedSupply((Hub("890", 500.0, 400.0),))
+    p, q = np.array([-0.0]), np.array([0.0])
+    d = supply.limit(p, q)
+    clipped = np.minimum(np.maximum(p, -500.0), 500.0)
+    assert d.p_kw.tobytes() == clipped.tobytes() and d.q_kvar.tobytes() == q.tobytes()
+    assert d.p_kw is not p and d.q_kvar is not q
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.integers(1, 5), st.integers(0, 2**32 - 1))
+def test_reused_calendar_step_is_the_recomputed_one(hours, seed):
+    rng = np.random.default_rng(seed)
+    soc = rng.uniform(0.1, 0.9, (2, 7))
+    start = rng.uniform(0.0, 0.05, (2, 2, 7)) ** 2
+    cached, fresh = ageing.AgeingState(*start), ageing.AgeingState(*start)
+    for _ in range(hours):  # the same SOC array hour after hour: the cached step is reused
+        cached.advance(soc, None, None, capacity_kwh=60.0, dt_h=1.0, t_c=25.0)
+        fresh.advance(soc.copy(), None, None, capacity_kwh=60.0, dt_h=1.0, t_c=25.0)
+    assert cached.u_cal.tobytes() == fresh.u_cal.tobytes()
+    # Another step length is another step, with the same SOC array.
+    cached.advance(soc, None, None, capacity_kwh=60.0, dt_h=0.5, t_c=25.0)
+    fresh.advance(soc.copy(), None, None, capacity_kwh=60.0, dt_h=0.5, t_c=25.0)
+    assert cached.soh().tobytes() == fresh.soh().tobytes()
+
+
+def test_a_day_without_v2g_energy_sums_to_the_stacked_zeros():
+    hubs = (Hub("890", 500.0, 400.0), Hub("844", 500.0, 400.0))
+    supply = FleetSupply(load_fleet("default"), hubs, seed=3)
+    idle = Dispatch(np.zeros(2), np.zeros(2), np.ones(2))
+    for hour, participation in enumerate([0.0, 0.8, 0.5, 0.0]):
+        supply.start_hour(hour, participation, 1.0)
+        supply.commit(idle, 1.0)
+    out, into, drive = supply._hourly_energy()
+    zero = np.zeros((4, *supply.shape))
+    assert out.tobytes() == np.maximum(zero, 0.0).sum(axis=2).tobytes()
+    assert into.tobytes() == np.maximum(-zero, 0.0).sum(axis=2).tobytes()
+    assert drive.any()  # the absent EVs drove: the shortcut is only for V2G energy

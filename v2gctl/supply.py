@@ -89,7 +89,8 @@ class RatedSupply:
         return Dispatch(p, q, self._met)
 
     def commit(self, dispatch: Dispatch, dt_h: float) -> None:
-        self._p_kw.append(dispatch.p_kw * dt_h)
+        # x * 1.0 is x (signed zeros and nan alike): the usual hour copies instead.
+        self._p_kw.append(dispatch.p_kw.copy() if dt_h == 1.0 else dispatch.p_kw * dt_h)
 
     def hourly_columns(self) -> dict[str, np.ndarray]:
         return {"rho": np.ones((len(self._p_kw), len(self._met)))}

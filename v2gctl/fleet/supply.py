@@ -270,7 +270,7 @@ class FleetSupply:
             v2g = [h.e_v2g for h in self._log]
             drive = _stacked([h.e_drive for h in self._log], zero).sum(axis=2)
             if all(x is None for x in v2g):  # no V2G all day: np.maximum(-0.0, 0.0) is +0.0
-                self._sums = (zero[:, :, 0].copy(), zero[:, :, 0].copy(), drive)
+                self._sums = (np.zeros(drive.shape), np.zeros(drive.shape), drive)
             else:
                 v2g = _stacked(v2g, zero)
                 sums = np.maximum(v2g, 0.0).sum(axis=2), np.maximum(-v2g, 0.0).sum(axis=2)

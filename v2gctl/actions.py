@@ -14,6 +14,9 @@ import numpy as np
 
 from v2gctl.errors import PluginError
 
+#: The clip bounds as 0-d arrays: cheaper than Python floats in ``np.maximum`` (same bits).
+_MINUS_ONE, _ONE = np.array(-1.0), np.array(1.0)
+
 
 class ActionError(PluginError, ValueError):
     """An action of the wrong shape or type, or with NaN/inf: a broken controller contract
@@ -32,21 +35,26 @@ def checked_action(action: object, n_hubs: int, *, flat: bool = False) -> np.nda
         a = np.empty(0, dtype=object)
     if flat:
         ok = a.shape == (2 * n_hubs,)
-        expected = f"expected a real array of shape (2*n_hubs,) = ({2 * n_hubs},)"
     else:
         ok = a.shape == (n_hubs, 2) or (n_hubs == 1 and a.shape == (2,))
-        expected = f"expected a real array of shape ({n_hubs}, 2)" + (
-            " or (2,)" if n_hubs == 1 else ""
-        )
     if a.dtype.kind not in "iuf":
-        raise ActionError(f"it returned {_shown(action)} (dtype {a.dtype}); {expected}")
+        raise ActionError(
+            f"it returned {_shown(action)} (dtype {a.dtype}); {_expected(n_hubs, flat)}"
+        )
     if not ok:
-        raise ActionError(f"it returned an action of shape {a.shape}; {expected}")
+        raise ActionError(f"it returned an action of shape {a.shape}; {_expected(n_hubs, flat)}")
     a = a.astype(float, copy=False).reshape(n_hubs, 2)
     # A finite a . a proves every entry finite; only huge finite values need the full check.
     if not (math.isfinite(np.vdot(a, a)) or np.isfinite(a).all()):
         raise ActionError(f"it returned a non-finite action {a.tolist()}")
-    return np.minimum(np.maximum(a, -1.0), 1.0)
+    return np.minimum(np.maximum(a, _MINUS_ONE), _ONE)
+
+
+def _expected(n_hubs: int, flat: bool) -> str:
+    """What :func:`checked_action` accepts (built for the error only: a day checks hundreds)."""
+    if flat:
+        return f"expected a real array of shape (2*n_hubs,) = ({2 * n_hubs},)"
+    return f"expected a real array of shape ({n_hubs}, 2)" + (" or (2,)" if n_hubs == 1 else "")
 
 
 def _shown(value: object) -> str:

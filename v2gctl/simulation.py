@@ -25,7 +25,7 @@ from v2gctl.controllers.registry import describe_controller
 from v2gctl.engine import FeederEngine, HubModel
 from v2gctl.errors import ConfigError, PluginError, SolveError, V2GError
 from v2gctl.hubs import DEFAULT_P_MAX_KW, DEFAULT_Q_MAX_KVAR, Hub, connect_hubs
-from v2gctl.metrics import day_summary, hourly_metrics, metric_node_indices
+from v2gctl.metrics import day_metrics, metric_node_indices
 from v2gctl.multiday import MAX_DAYS
 from v2gctl.profiles import DayProfile, load_profile
 from v2gctl.resources import resolve_feeder
@@ -37,6 +37,9 @@ from v2gctl.uncertainty import actual_day, check_noise
 MAX_INNER_ITERATIONS = 500
 #: Floor of the closed-loop step size, which halves whenever the residual stops shrinking.
 MIN_DAMPING = 1 / 64
+#: numpy combines an array with a 0-d float64 array faster than with a Python float (same
+#: result): the open-loop step uses it every control step.
+_ZERO = np.array(0.0)
 
 
 @dataclass(frozen=True)
@@ -247,8 +250,9 @@ class DaySimulator:
             except SolveError as exc:
                 raise SolveError(f"hour {hour}: {exc}") from None
             volts[hour] = v
-            setpoints[hour, 0], setpoints[hour, 1] = dispatch.p_kw, dispatch.q_kvar
-            grid[hour] = engine.hub_output()
+            if active:  # else the hubs idle: their rows keep the zeros they start with
+                setpoints[hour, 0], setpoints[hour, 1] = dispatch.p_kw, dispatch.q_kvar
+                grid[hour] = engine.hub_output()
             np.matmul(self._hub_mean, v, out=hub_v[hour])
             supply.commit(dispatch, 1.0)
             if progress:
@@ -299,7 +303,7 @@ class DaySimulator:
         if not getattr(controller, "closed_loop", False):
             # Open loop: one undamped step from idle, 0 + 1 * (wanted - 0) == wanted, except
             # that the sum turned -0.0 into 0.0, as ``+ 0.0`` does.
-            action = self._request(controller, hour, lam, v_idle, 0) + 0.0
+            action = self._request(controller, hour, lam, v_idle, 0) + _ZERO
             dispatch, v = self._dispatch(action)
             return v, action, dispatch, 1, True
         v = v_idle
@@ -400,9 +404,9 @@ class DaySimulator:
         if self.scenario.metric_nodes != "all":
             chosen = self._metric_nodes
             metric_v, metric_names = volts[:, chosen], tuple(node_names[i] for i in chosen)
-        for key, values in hourly_metrics(metric_v, metric_names).items():
+        hourly, summary = day_metrics(metric_v, metric_names)
+        for key, values in hourly.items():
             columns[key] = _per_row(values, n_hubs)
-        summary = day_summary(metric_v, metric_names)
         summary["metric_nodes"] = self.scenario.metric_nodes
         summary.update(self.supply.summary())
         grid_p = per_hub["p_grid_kw"]

@@ -1,9 +1,9 @@
 """The tables in docs/day-policy.md: fleet-day SAC against droop and the paper-MDP sac.
 
 Run from the repo root: ``python docs/day_policy_table.py [--policy PATH] [--seeds 0-4]
-[--oracle]``. Every row is EV constraints on, fleet seeds as given (never shown in training:
-demonstrations use seeds from 1000), mean violation hours over the seeds and the per-seed
-hours. ``--policy`` evaluates a candidate instead of the shipped ``policy=day``.
+[--oracle] [--load-noise 0.05]``. Every row is EV constraints on, fleet seeds as given (never
+shown in training: demonstrations use seeds from 1000), mean violation hours over the seeds
+and the per-seed hours. ``--policy`` evaluates a candidate instead of the shipped ``policy=day``.
 """
 
 from __future__ import annotations
@@ -37,10 +37,10 @@ def controllers(policy: str | None, oracle: bool) -> list[tuple[str, str, dict[s
     return runs
 
 
-def hours_over_seeds(hubs, profile, name, options, seeds) -> list[int]:
+def hours_over_seeds(hubs, profile, name, options, seeds, noise=0.0) -> list[int]:
     out = []
     for seed in seeds:
-        sim = DaySimulator(Scenario(hubs=hubs, profile=profile, seed=seed))
+        sim = DaySimulator(Scenario(hubs=hubs, profile=profile, seed=seed, load_noise=noise))
         out.append(
             int(sim.run(sim.make_controller(name, options), name=name).summary["violation_hours"])
         )
@@ -53,6 +53,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seeds", default="0-4", help="fleet seeds, A-B")
     parser.add_argument("--oracle", action="store_true", help="add the oracle (slow)")
     parser.add_argument("--hubs", choices=("five", "one", "all"), default="all")
+    parser.add_argument("--load-noise", type=float, default=0.0, help="forecast error (issue 13)")
     args = parser.parse_args(argv)
     lo, hi = (int(x) for x in args.seeds.split("-"))
     seeds = range(lo, hi + 1)
@@ -66,7 +67,7 @@ def main(argv: list[str] | None = None) -> None:
             if len(hubs) == 1 and args.policy and name == "sac" and options:
                 options = {"policy": "day"}  # a five-hub candidate does not fit one hub
             try:
-                hours = hours_over_seeds(hubs, profile, name, options, seeds)
+                hours = hours_over_seeds(hubs, profile, name, options, seeds, args.load_noise)
             except Exception as exc:  # e.g. no shipped policy for this hub set: say so, go on
                 print(f"| {','.join(hubs)} | {label} | {shown} | error: {exc} | |", flush=True)
                 continue

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 import opendssdirect
+from _floor import compile_bare
 
 from v2gctl.hubs import parse_hub_spec
 from v2gctl.resources import resolve_feeder
@@ -44,19 +45,7 @@ def floor_day(dss, master: Path, buses, lam, active, p_set, q_set) -> None:
     """Compile plus the day's direct-API solves and reads, nothing else (into one reused
     context: OpenDSS never returns a disposed context's memory)."""
     dss.Text.Command("clear")
-    dss.Text.Command(f'compile "{master}"')
-    for name in dss.RegControls.AllNames():
-        dss.Text.Command(f"RegControl.{name}.enabled=no")
-    for name in dss.CapControls.AllNames():
-        dss.Text.Command(f"CapControl.{name}.enabled=no")
-    dss.Text.Command("set controlmode=static")
-    dss.Text.Command("set maxcontroliter=100")
-    dss.Solution.MaxIterations(100)
-    dss.Solution.Convergence(1e-6)
-    for bus in buses:
-        dss.Circuit.SetActiveBus(bus)
-        kv = dss.Bus.kVBase() * 3**0.5
-        dss.Text.Command(f"New Generator.g{bus} bus1={bus} phases=3 kV={kv} kW=0 kvar=0 model=1")
+    compile_bare(dss, master, buses)
     gens = dss.Generators
     n = len(buses)
     for hour, x in enumerate(lam):

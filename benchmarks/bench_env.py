@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import opendssdirect
+from _floor import compile_bare
 from _timing import clock, typical
 
 from v2gctl.hubs import parse_hub_buses
@@ -42,17 +43,7 @@ def bare_context(buses: tuple[str, ...]):
     """A context with the feeder and the hubs as the engine builds them (regulators off)."""
     dss = opendssdirect.NewContext()
     dss.Basic.AllowChangeDir(False)
-    dss.Text.Command(f'compile "{resolve_feeder("ieee34")}"')
-    for name in dss.RegControls.AllNames():
-        dss.Text.Command(f"RegControl.{name}.enabled=no")
-    dss.Text.Command("set controlmode=static")
-    dss.Solution.MaxIterations(100)
-    dss.Solution.Convergence(1e-6)
-    for bus in buses:
-        dss.Circuit.SetActiveBus(bus)
-        kv = dss.Bus.kVBase() * 3**0.5
-        dss.Text.Command(f"New Generator.g{bus} bus1={bus} phases=3 kV={kv} kW=0 kvar=0 model=1")
-    return dss
+    return compile_bare(dss, resolve_feeder("ieee34"), buses)
 
 
 def floor_steps(dss, steps: list[tuple[float, list[float], list[float]]]) -> None:

@@ -14,6 +14,7 @@ import argparse
 
 import numpy as np
 import opendssdirect
+from _floor import compile_bare
 from _timing import clock, typical
 
 from v2gctl.hubs import parse_hub_buses
@@ -48,16 +49,7 @@ def main() -> None:
 
     dss = opendssdirect.NewContext()
     dss.Basic.AllowChangeDir(False)
-    dss.Text.Command(f'compile "{resolve_feeder("ieee34")}"')
-    for name in dss.RegControls.AllNames():
-        dss.Text.Command(f"RegControl.{name}.enabled=no")
-    dss.Text.Command("set controlmode=static")
-    dss.Solution.MaxIterations(100)
-    dss.Solution.Convergence(1e-6)
-    for bus in buses:
-        dss.Circuit.SetActiveBus(bus)
-        kv = dss.Bus.kVBase() * 3**0.5
-        dss.Text.Command(f"New Generator.g{bus} bus1={bus} phases=3 kV={kv} kW=0 kvar=0 model=1")
+    compile_bare(dss, resolve_feeder("ieee34"), buses)
 
     sim = DaySimulator(Scenario(profile=args.profile, hubs=buses, ev_constraints=False))
     controller = sim.make_controller("none")

@@ -59,3 +59,23 @@ def aggressive_five_hub_compare(tmp_path_factory):
     comparison = run_comparison(scenario, ["none", "sac", "droop", "droop-coord", "oracle"])
     save_comparison(comparison, folder)
     return comparison, folder
+
+
+@pytest.fixture
+def train_twice(tmp_path):
+    """Run ``v2gctl ARGS --output tmp/a`` and ``tmp/b``; return both actors' state dicts (the
+    reproducibility tests compare them tensor for tensor)."""
+    import torch
+    from click.testing import CliRunner
+
+    from v2gctl.cli import main
+
+    def run(args: list[str]) -> list[dict]:
+        weights = []
+        for name in ("a", "b"):
+            result = CliRunner().invoke(main, [*args, "--output", str(tmp_path / name)])
+            assert result.exit_code == 0, result.output
+            weights.append(torch.load(tmp_path / name / "policy.pt", weights_only=True))
+        return weights
+
+    return run

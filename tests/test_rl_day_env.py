@@ -117,15 +117,11 @@ def test_the_day_policy_is_named_when_none_is_shipped_for_the_hubs():
 
 
 @pytest.mark.slow
-def test_day_training_is_reproducible(tmp_path):
+def test_day_training_is_reproducible(train_twice):
     import torch
 
     args = ["train", "--phase1", "--episode", "day", "--reward", "hours", "--observation",
             "day-fleet", "--steps", "120", "--learning-starts", "40", "--net-arch", "32,32",
             "--batch-size", "32", "--no-progress", "--format", "json"]  # fmt: skip
-    weights = []
-    for name in ("a", "b"):
-        result = CliRunner().invoke(main, [*args, "--output", str(tmp_path / name)])
-        assert result.exit_code == 0, result.output
-        weights.append(torch.load(tmp_path / name / "policy.pt", weights_only=True))
+    weights = train_twice(args)
     assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])

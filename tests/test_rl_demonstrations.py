@@ -199,7 +199,7 @@ def test_five_hub_day_policy_beats_the_paper_mdp_sac(profile):
 
 
 @pytest.mark.slow
-def test_a_warm_started_run_is_reproducible_and_records_its_recipe(tmp_path):
+def test_a_warm_started_run_is_reproducible_and_records_its_recipe(tmp_path, train_twice):
     import json
 
     import torch
@@ -208,11 +208,7 @@ def test_a_warm_started_run_is_reproducible_and_records_its_recipe(tmp_path):
             "day-forecast", "--steps", "0", "--demonstrations", "1", "--bc-steps", "50",
             "--net-arch", "32,32", "--demo-cache", str(tmp_path / "cache"), "--no-progress",
             "--format", "json"]  # fmt: skip
-    weights = []
-    for name in ("a", "b"):
-        result = CliRunner().invoke(main, [*args, "--output", str(tmp_path / name)])
-        assert result.exit_code == 0, result.output
-        weights.append(torch.load(tmp_path / name / "policy.pt", weights_only=True))
+    weights = train_twice(args)
     assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
     assert len(list((tmp_path / "cache").glob("oracle_890_mild_*.npz"))) == 1
     meta = json.loads((tmp_path / "a" / "policy.json").read_text())

@@ -53,7 +53,7 @@ def main() -> None:
 
     print(f"hubs {args.hubs}, observation day-forecast, torch threads 1")
     print(f"SAC on the day env  : {ours:8.1f} steps/s   ratio to null {ours / ref:.3f}")
-    print(f"SAC on a null env   : {ref:8.1f} steps/s")
+    print(f"SAC on a null env   : {ref:8.1f} steps/s   (the reference of every ratio)")
     print(
         f"oracle demonstration: {demo_rate:8.2f} transitions/s ({collect_s / args.days:.1f} s "
         f"a day)   ratio to null SAC {demo_rate / ref:.4f}"

@@ -4,8 +4,9 @@ Run: ``python benchmarks/run_all.py [--output docs/benchmarks.md] [--only NAME .
 [--runs 3]``. Each benchmark runs ``--runs`` times as its own process; every line that names
 a ratio or a target (each benchmark prints its ratio and its target) is collected, and the
 file lists per benchmark the range of each figure over the runs, the machine (CPU, cores,
-load average before and after) and the library versions. No figure in it is typed by hand:
-rerun this script on the machine whose numbers you want.
+load average before and after) and the library versions. With ``--only`` an existing file
+keeps its other sections, and each rerun section says when it was measured. No figure in it
+is typed by hand: rerun this script on the machine whose numbers you want.
 """
 
 from __future__ import annotations
@@ -41,6 +42,11 @@ BENCHMARKS: dict[str, tuple[str, list[str]]] = {
     "oracle": ("a five-hub oracle day vs a none day", ["bench_oracle.py"]),
     "sweep": ("sweep throughput, 2 workers vs 1", ["bench_sweep.py"]),
     "training": ("SAC training steps/s on the feeder env vs a null env", ["bench_training.py"]),
+    "day-training": (
+        "fleet-day training: SAC on the day env, oracle demonstrations, behaviour cloning, "
+        "each vs SAC on a null env (five hubs)",
+        ["bench_day_training.py", "--steps", "300"],
+    ),
 }
 _NUMBER = re.compile(r"-?\d+(?:\.\d+)?")
 
@@ -96,6 +102,29 @@ def merge(runs: list[list[str]]) -> list[str]:
     return merged
 
 
+def replace_sections(text: str, sections: list[str], note: str) -> str:
+    """``text`` (a written benchmarks file) with each ``### name:`` section in ``sections``
+    replaced, or appended when new; the rerun sections carry ``note`` (when, what load)."""
+
+    def split(lines: list[str]) -> tuple[list[str], dict[str, list[str]]]:
+        head, blocks, name = [], {}, None
+        for line in lines:
+            if line.startswith("### "):
+                name = line[4:].split(":", 1)[0]
+                blocks[name] = []
+            (blocks[name] if name else head).append(line)
+        return head, blocks
+
+    head, old = split([*text.rstrip("\n").split("\n"), ""])
+    _, new = split(sections)
+    for block in new.values():
+        block.insert(2, f"({note})")
+        block.insert(3, "")
+    merged = {**old, **new}
+    body = [line for block in merged.values() for line in block]
+    return "\n".join(head + body).rstrip() + "\n"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=DEFAULT_OUTPUT)
@@ -121,6 +150,12 @@ def main() -> None:
             "",
         ]
     load_after = os.getloadavg()
+    if args.only and args.output.is_file():
+        text = args.output.read_text(encoding="utf-8")
+        note = f"rerun alone {started}, load average before {load_before[0]:.2f}"
+        args.output.write_text(replace_sections(text, sections, note), encoding="utf-8")
+        print(f"updated {args.output}", file=sys.stderr)
+        return
     header = [
         "# Benchmarks",
         "",

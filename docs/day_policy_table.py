@@ -3,7 +3,8 @@
 Run from the repo root: ``python docs/day_policy_table.py [--policy PATH] [--seeds 0-4]
 [--oracle] [--load-noise 0.05]``. Every row is EV constraints on, fleet seeds as given (never
 shown in training: demonstrations use seeds from 1000), mean violation hours over the seeds
-and the per-seed hours. ``--policy`` evaluates a candidate instead of the shipped ``policy=day``.
+and the per-seed hours. ``--policy`` evaluates a candidate instead of the shipped ``policy=day``
+on the rows of the candidate's hub set.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from v2gctl.rl.policy_files import read_metadata
 from v2gctl.simulation import DaySimulator, Scenario
 
 FIVE = ("890", "844", "832", "830", "860")
@@ -29,9 +31,14 @@ ROWS = [
 ]
 
 
-def controllers(policy: str | None, oracle: bool) -> list[tuple[str, str, dict[str, str]]]:
+def controllers(
+    policy: str | None, oracle: bool, hubs: tuple[str, ...]
+) -> list[tuple[str, str, dict[str, str]]]:
+    """The rows' controllers; a candidate ``policy`` replaces ``policy=day`` on the rows of its
+    own hub set only (the other hub set keeps its shipped day policy)."""
     runs = [("droop", "droop", {}), ("sac", "sac", {})]
-    runs.append(("sac policy=day", "sac", {"policy": policy or "day"}))
+    fits = policy is not None and tuple(read_metadata(policy)["hubs"]) == tuple(hubs)
+    runs.append(("sac policy=day", "sac", {"policy": policy if fits else "day"}))
     if oracle:
         runs.append(("oracle", "oracle", {}))
     return runs
@@ -63,9 +70,7 @@ def main(argv: list[str] | None = None) -> None:
         if args.hubs != "all" and (len(hubs) == 5) != (args.hubs == "five"):
             continue
         label = Path(profile).stem
-        for shown, name, options in controllers(args.policy, args.oracle):
-            if len(hubs) == 1 and args.policy and name == "sac" and options:
-                options = {"policy": "day"}  # a five-hub candidate does not fit one hub
+        for shown, name, options in controllers(args.policy, args.oracle, hubs):
             try:
                 hours = hours_over_seeds(hubs, profile, name, options, seeds, args.load_noise)
             except Exception as exc:  # e.g. no shipped policy for this hub set: say so, go on

@@ -27,7 +27,7 @@ from v2gctl.sweep.tasks import SweepTask
 
 FIVE = ("890", "844", "832", "830", "860")
 ROWS = [(("890",), "mild"), (("890",), "aggressive"), (FIVE, "mild"), (FIVE, "aggressive")]
-#: (label, controller, options); ``sac policy=day`` exists for hub 890 only.
+#: (label, controller, options), run on every row (``sac policy=day``: each hub set's day policy).
 CONTROLLERS = [
     ("none", "none", {}),
     ("droop", "droop", {}),
@@ -59,7 +59,7 @@ def tasks(
             for noise in noises:
                 if seed not in seeds[noise]:
                     continue
-                runs = [(c, o) for _, c, o in CONTROLLERS if not (o and len(hubs) > 1)]
+                runs = [(c, o) for _, c, o in CONTROLLERS]
                 if noise == curve_noise:
                     more = kwh + (fine if len(hubs) == 1 else coarse)
                     runs += [("mpc", {"hour_kwh": k}) for k in more]

@@ -1,5 +1,5 @@
 """Expert days (the oracle's, on the day env), behaviour cloning, the forecast observation, and
-the five-hub fleet-day policy on days it was and was not trained on."""
+the shipped five-hub and one-hub fleet-day policies on days they were and were not trained on."""
 
 from __future__ import annotations
 
@@ -196,6 +196,24 @@ def test_five_hub_day_policy_beats_the_paper_mdp_sac(profile):
     day = violation_hours(profile, "sac", {"policy": "day"}, 0)
     assert day <= violation_hours(profile, "sac", {}, 0)
     assert day <= violation_hours(profile, "droop", {}, 0)
+
+
+def test_policy_day_picks_the_one_hub_day_forecast_policy():
+    sac = DaySimulator(Scenario(hubs=("890",))).make_controller("sac", {"policy": "day"})
+    meta = sac.policy.metadata
+    assert meta["episode"] == "day" and meta["observation"] == "day-forecast"
+    assert meta["demonstrations"] == 40 and meta["steps"] == 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("profile", "slack"), [("mild", 0), (UNSEEN, 1)])
+def test_one_hub_day_policy_against_droop_over_fleet_seeds(profile, slack):
+    """Hub 890, EV constraints, fleet seeds 0-4: mild no more hours than droop (issue 14), the
+    day shape it never saw no worse than droop + 1 h."""
+    seeds = range(5)
+    day = [violation_hours(profile, "sac", {"policy": "day"}, s, hubs=("890",)) for s in seeds]
+    droop = [violation_hours(profile, "droop", {}, s, hubs=("890",)) for s in seeds]
+    assert np.mean(day) <= np.mean(droop) + slack, (day, droop)
 
 
 @pytest.mark.slow

@@ -87,7 +87,7 @@ def merge(runs: list[list[str]]) -> list[str]:
     """One line per result line: its numbers as ``low-high`` over the runs where they vary."""
     merged = []
     for lines in zip(*runs, strict=False):
-        shapes = {_NUMBER.sub("#", ln) for ln in lines}
+        shapes = {" ".join(_NUMBER.sub("#", ln).split()) for ln in lines}  # padding aside
         if len(shapes) != 1:  # a line that changed shape (a failure): list every run
             merged.extend(lines)
             continue

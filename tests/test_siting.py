@@ -2,16 +2,35 @@
 
 import statistics
 
+import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
+from v2gctl.controllers.droop import PAPER
 from v2gctl.engine import FeederEngine
 from v2gctl.errors import ConfigError
 from v2gctl.hubs import parse_hub_spec
+from v2gctl.metrics import V_MIN
+from v2gctl.profiles import load_profile
 from v2gctl.resources import resolve_feeder
-from v2gctl.simulation import DaySimulator, Scenario, site_scenario_hubs
-from v2gctl.siting import auto_hub_count, candidate_buses, random_placements, site_hubs
+from v2gctl.simulation import DaySimulator, Scenario, simulate, site_scenario_hubs
+from v2gctl.siting import (
+    auto_hub_count,
+    candidate_buses,
+    day_estimate,
+    random_placements,
+    site_hubs,
+)
 
-SITE = {"peak_load_multiplier": 1.5, "p_max_kw": 500.0, "q_max_kvar": 400.0, "vminpu": 0.9}
+MILD = load_profile("mild")
+SITE = {
+    "load_multipliers": MILD.load_multiplier,
+    "v2g_active": MILD.v2g_active,
+    "p_max_kw": 500.0,
+    "q_max_kvar": 400.0,
+    "vminpu": 0.9,
+}
 
 
 @pytest.mark.parametrize(
@@ -41,39 +60,56 @@ def test_siting_refuses_more_hubs_than_candidates():
         site_hubs(resolve_feeder("ieee123"), 71, **SITE)
 
 
-def _one_hub_effects(master, lam):
-    """Per candidate, solved for real: (shortfall below 1.0 pu, own bus voltage rise)."""
-    engine = FeederEngine(master)
-    buses = candidate_buses(engine)
-    engine.add_hubs(buses)
-    engine.set_load_multiplier(lam)
-    idle = engine.solve()
-    effects = {}
-    for i, bus in enumerate(buses):
-        p = [500.0 if j == i else 0.0 for j in range(len(buses))]
-        q = [400.0 if j == i else 0.0 for j in range(len(buses))]
-        engine.set_hub_setpoints(p, q)
-        v = engine.solve()
-        own = engine.node_indices(bus)
-        effects[bus] = ((1.0 - v).clip(min=0).sum(), (v[own] - idle[own]).mean())
-    return effects
-
-
-def test_first_hub_goes_where_one_hub_raises_the_low_voltages_most(ieee34_master):
-    """Greedy's first pick is the single best bus: check it against every candidate's day-peak
-    shortfall, solved for real (not the linear estimate)."""
+def test_first_hub_is_the_best_one_hub_droop_day(ieee34_master):
+    """Greedy's first pick is the single best bus: check it against every candidate's droop
+    day simulated for real (not the linear estimate): fewest violation hours, then the least
+    shortfall of the hourly mean below 0.95 pu."""
     chosen = site_hubs(ieee34_master, 1, **SITE).buses[0]
-    shortfall = {bus: s for bus, (s, _) in _one_hub_effects(ieee34_master, 1.5).items()}
-    assert shortfall[chosen] == pytest.approx(min(shortfall.values()), rel=1e-3)
+    scores = {}
+    for bus in candidate_buses(FeederEngine(ieee34_master)):
+        result = simulate(Scenario(hubs=(bus,), ev_constraints=False), "droop")
+        means = result.voltage_matrix.mean(axis=1)
+        scores[bus] = (result.summary["violation_hours"], np.maximum(V_MIN - means, 0).sum())
+    assert scores[chosen] == min(scores.values())
 
 
-def test_on_a_light_day_the_weakest_bus_goes_first(ieee34_master):
-    """No node below 1.0 pu (shortfall 0 everywhere): the largest own-bus rise wins the tie."""
-    effects = _one_hub_effects(ieee34_master, 0.05)
-    assert max(s for s, _ in effects.values()) == 0.0
-    chosen = site_hubs(ieee34_master, 1, **{**SITE, "peak_load_multiplier": 0.05}).buses[0]
-    rise = {bus: r for bus, (_, r) in effects.items()}
-    assert rise[chosen] == pytest.approx(max(rise.values()), rel=1e-3)
+@pytest.fixture(scope="module")
+def ieee123_aggressive():
+    day = load_profile("aggressive")
+    estimate = day_estimate(
+        resolve_feeder("ieee123"),
+        8,
+        **{**SITE, "load_multipliers": day.load_multiplier, "v2g_active": day.v2g_active},
+    )
+    return estimate, np.asarray(day.v2g_active, bool)
+
+
+def test_the_day_estimate_matches_the_simulated_droop_day(ieee123_aggressive):
+    """The linear model the greedy ranks placements by is within 0.002 pu of the real droop
+    day's hourly mean (IEEE 123, aggressive day, two placements)."""
+    estimate, active = ieee123_aggressive
+    for buses in [estimate.candidates[:8], random_placements(resolve_feeder("ieee123"), 8, 1)[0]]:
+        scenario = Scenario(
+            feeder="ieee123", profile="aggressive", hubs=tuple(buses), ev_constraints=False
+        )
+        real = simulate(scenario, "droop").voltage_matrix.mean(axis=1)[active]
+        assert np.abs(estimate.placement_means(buses) - real).max() < 2e-3
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.data())
+def test_estimated_droop_outputs_are_the_curve_at_their_own_voltages(ieee123_aggressive, data):
+    """Each estimated output is the droop curve of the bus voltage that all the outputs
+    together produce (a fixed point), within the curve's range."""
+    estimate, _ = ieee123_aggressive
+    n = len(estimate.candidates)
+    hubs = data.draw(st.lists(st.integers(0, n - 1), min_size=1, max_size=12, unique=True))
+    sets = np.array([hubs])
+    u = estimate.outputs(sets)[:, 0, :]
+    m = estimate.mutual[np.ix_(hubs, hubs)]
+    v = estimate.idle_bus[:, hubs] + u @ m.T
+    assert np.abs(u - PAPER(v)).max() < 1e-5
+    assert (np.abs(u) <= 1.0).all()
 
 
 def test_candidates_are_distribution_primary_buses(ieee34_master):
@@ -102,9 +138,10 @@ def test_random_placements_are_reproducible_draws_from_the_candidates():
 @pytest.mark.slow
 def test_auto_8_beats_the_median_of_20_random_placements_with_droop():
     """IEEE 123, the mild day scaled to peak λ 2.1, droop, no EV limits (as measured by
-    benchmarks/siting_vs_random.py).
+    benchmarks/siting_vs_random.py: auto 4 h, random median 8).
 
-    On the shipped days at scale 1 every placement ties (mild: 0 h; aggressive: 14 to 15 h).
+    On the shipped days at scale 1 the random median is the floor (mild: 0 h; aggressive:
+    14 h, which no placement found beats), so auto:8 ties it there.
     """
 
     def hours(hubs):
@@ -126,6 +163,6 @@ def test_siting_solve_failure_is_one_short_error(ieee34_master, monkeypatch):
 
     monkeypatch.setattr(FeederEngine, "solve", diverge)
     with pytest.raises(
-        SolveError, match=r"^hub siting: .* peak load multiplier 1\.5 with the hubs"
+        SolveError, match=r"^hub siting: .* at load multiplier 1\.5 with the hubs idle"
     ):
         site_hubs(ieee34_master, 2, **SITE)

@@ -32,7 +32,7 @@ def test_the_sweep_sites_once_per_profile_and_load_scale(monkeypatch):
     real = simulation.site_hubs
 
     def counted(*args, **kwargs):
-        calls.append(kwargs["peak_load_multiplier"])
+        calls.append(max(kwargs["load_multipliers"]))
         return real(*args, **kwargs)
 
     monkeypatch.setattr(simulation, "site_hubs", counted)

@@ -460,7 +460,8 @@ def site_scenario_hubs(
     siting = site_hubs(
         resolve_feeder(scenario.feeder),
         count,
-        peak_load_multiplier=float(np.max(profile.load_multiplier)),
+        load_multipliers=profile.load_multiplier,
+        v2g_active=profile.v2g_active,
         p_max_kw=scenario.p_max_kw,
         q_max_kvar=scenario.q_max_kvar,
         vminpu=scenario.hub_vminpu,

@@ -1,9 +1,10 @@
 """Hub siting (``--hubs auto:N``): where N hubs take the most hours out of violation.
 
 The figure to improve is the paper's: the hours whose feeder *mean* voltage is below 0.95 pu.
-Those hours are won or lost at the shoulders of the day, not at its peak (on IEEE 123's
-aggressive day no placement lifts the peak hours to 0.95), and a hub helps only as much as it
-injects, which under a local droop depends on its own bus voltage. So the method scores a
+Those hours are won or lost at the shoulders of the day, not at its peak (with 8 droop hubs on
+IEEE 123's aggressive day the best placement found leaves even its hour at λ 2.1 at 0.949 pu),
+and a hub helps only as much as it injects, which under a local droop depends on its own bus
+voltage. So the method scores a
 placement on the whole day, with the hubs answering the paper's droop. Deterministic (no
 random draw; ties go to the bus listed first by OpenDSS):
 
@@ -26,8 +27,11 @@ random draw; ties go to the bus listed first by OpenDSS):
 5. A candidate is skipped when it lies within :data:`MIN_ELECTRICAL_DISTANCE` of a chosen hub.
    The distance of buses a and b is ``1 - sqrt(dv_a[b] * dv_b[a] / (dv_a[a] * dv_b[b]))``
    (``dv_x[y]``: voltage change at y for a hub at x): 0 where the two share all their path to
-   the source, 1 where they share none, so hubs do not crowd one lateral. If the rule leaves
-   fewer than N candidates it is halved until N fit.
+   the source, 1 where they share none. The estimate already charges crowding, so the rule
+   only keeps two hubs off one electrical point (a bus and the far side of a closed switch);
+   the wider 0.2 of the peak-only method dropped good buses (IEEE 123, droop, mild day x1.4:
+   4 violation hours against 2). If the rule leaves fewer than N candidates it is halved
+   until N fit.
 
 The droop is the response a hub has without communication; a coordinated controller (oracle,
 ``droop-coord``) can drive the same hubs harder, so for it the estimate is a floor. EV energy
@@ -55,7 +59,7 @@ if TYPE_CHECKING:
 AUTO_PREFIX = "auto:"
 _AUTO = re.compile(r"^auto:(\d+)$")
 #: Electrical distance (0..1) a new hub keeps from every chosen one, where the feeder allows.
-MIN_ELECTRICAL_DISTANCE = 0.2
+MIN_ELECTRICAL_DISTANCE = 0.02
 #: The hubs' response in the day estimate: the paper's Volt-Var / Volt-Watt droop, and its
 #: steepest slope (1/pu), which sets the damping of the fixed point.
 RESPONSE_SLOPE = float(np.max(np.abs(np.diff(PAPER.y) / np.diff(PAPER.v))))

@@ -8,48 +8,18 @@ It writes a sweep grid, ``DIR/siting-vs-random.toml``, whose hub sets are ``auto
 ``--draws`` random placements (:func:`v2gctl.siting.random_placements`, seed 0), runs it as
 ``v2gctl sweep --grid DIR/siting-vs-random.toml --output DIR`` would (the sweep sites
 ``auto:N`` once per profile), and prints, per profile, the violation hours, the feeder mean
-and the node minimum of the sited day beside the random placements' median and range.
+and the node minimum of the sited day beside the random placements' median and range
+(:mod:`v2gctl.siting_vs_random`; ``docs/feeders.md`` tabulates the same comparison).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import statistics
 import tempfile
 import time
 from pathlib import Path
 
-from v2gctl.resources import resolve_feeder
-from v2gctl.siting import random_placements
-from v2gctl.sweep.executors import make_executor
-from v2gctl.sweep.grid import load_grid, validate_grid
-from v2gctl.sweep.runner import run_sweep
-
-GRID_FILE = "siting-vs-random.toml"
-
-
-def grid_text(args: argparse.Namespace) -> str:
-    """The TOML grid: ``auto:N`` and the random placements as hub sets (JSON arrays are TOML)."""
-    placements = random_placements(resolve_feeder(args.feeder), args.count, args.draws)
-    hubs = [f"auto:{args.count}", *(",".join(p) for p in placements)]
-    return "\n".join(
-        [
-            f"# auto:{args.count} against {args.draws} random placements (seed 0); "
-            "written by benchmarks/siting_vs_random.py",
-            "[grid]",
-            f"profiles = {json.dumps(args.profiles.split(','))}",
-            "hubs = [",
-            *(f"  {json.dumps(h)}," for h in hubs),
-            "]",
-            f"controllers = {json.dumps([args.controller])}",
-            f"ev_constraints = {json.dumps([args.ev_constraints])}",
-            f"load_scale = [{args.load_scale!r}]",
-            "[scenario]",
-            f"feeder = {json.dumps(args.feeder)}",
-            "",
-        ]
-    )
+from v2gctl.siting_vs_random import GRID_FILE, SitingSetup, compare_with_random, describe
 
 
 def main() -> None:
@@ -64,38 +34,21 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=None, help="default: the CPU count")
     parser.add_argument("--output", help="the sweep folder (default: a temporary one)")
     args = parser.parse_args()
+    setup = SitingSetup(
+        args.feeder,
+        args.count,
+        args.draws,
+        args.controller,
+        tuple(args.profiles.split(",")),
+        args.load_scale,
+        args.ev_constraints,
+    )
     folder = Path(args.output or tempfile.mkdtemp(prefix="siting-vs-random-"))
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / GRID_FILE
-    path.write_text(grid_text(args), encoding="utf-8")
     t0 = time.perf_counter()
-    grid = load_grid(path)
-    validate_grid(grid)
-    tasks = grid.tasks()
-    outcome = run_sweep(tasks, folder, make_executor("local", args.workers), grid=grid.as_dict())
-    frame = outcome.frame
-    if (frame["status"] != "ok").any():
-        raise SystemExit(f"failed tasks: {frame.loc[frame['status'] != 'ok', 'error'].tolist()}")
-    print(f"sweep: v2gctl sweep --grid {path} --output {folder} ({outcome.total} tasks)")
-    for profile in grid.profiles:
-        rows = frame[frame["profile"] == profile]
-        sited = rows[rows["hub_siting"] != ""].iloc[0]
-        rand = rows[rows["hub_siting"] == ""]
-        print(
-            f"{args.feeder} {profile} x{args.load_scale:g}, {args.controller}, "
-            f"EV {'on' if args.ev_constraints else 'off'}: "
-            f"auto:{args.count} = {sited['hubs']}"
-        )
-        for key in ("violation_hours", "mean", "min", "node_min_pu"):
-            values = rand[key].astype(float).tolist()
-            print(
-                f"  {key:16s} auto {sited[key]:<9g} random median {statistics.median(values):<9g} "
-                f"range {min(values):g} to {max(values):g}"
-            )
-        hours = rand["violation_hours"]
-        beats = int((hours > sited["violation_hours"]).sum())
-        ties = int((hours == sited["violation_hours"]).sum())
-        print(f"  violation hours: auto fewer than {beats} of {len(rand)} random, equal to {ties}")
+    days = compare_with_random(setup, folder, args.workers)
+    print(f"sweep: v2gctl sweep --grid {folder / GRID_FILE} --output {folder}")
+    for day in days:
+        print("\n".join(describe(setup, day)))
     print(f"({time.perf_counter() - t0:.0f} s)")
 
 

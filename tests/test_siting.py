@@ -1,7 +1,5 @@
 """--hubs auto:N: parsing, determinism, limits, and the comparison with random placements."""
 
-import statistics
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -22,6 +20,7 @@ from v2gctl.siting import (
     random_placements,
     site_hubs,
 )
+from v2gctl.siting_vs_random import SitingSetup, compare_with_random
 
 MILD = load_profile("mild")
 SITE = {
@@ -136,23 +135,18 @@ def test_random_placements_are_reproducible_draws_from_the_candidates():
 
 
 @pytest.mark.slow
-def test_auto_8_beats_the_median_of_20_random_placements_with_droop():
-    """IEEE 123, the mild day scaled to peak λ 2.1, droop, no EV limits (as measured by
-    benchmarks/siting_vs_random.py: auto 4 h, random median 8).
+def test_auto_8_beats_the_median_of_20_random_placements_with_droop(tmp_path):
+    """IEEE 123, the mild day scaled to peak λ 2.1, droop, no EV limits, through the sweep
+    that benchmarks/siting_vs_random.py and docs/feeders.md run (auto 2 h, random median 8).
 
     On the shipped days at scale 1 the random median is the floor (mild: 0 h; aggressive:
     14 h, which no placement found beats), so auto:8 ties it there.
     """
-
-    def hours(hubs):
-        scenario = Scenario(
-            feeder="ieee123", profile="mild", hubs=hubs, ev_constraints=False, load_scale=1.4
-        )
-        sim = DaySimulator(scenario)
-        return sim.run(sim.make_controller("droop"), name="droop").summary["violation_hours"]
-
-    random_hours = [hours(p) for p in random_placements(resolve_feeder("ieee123"), 8, 20)]
-    assert hours(("auto:8",)) < statistics.median(random_hours)
+    setup = SitingSetup(profiles=("mild",), load_scale=1.4)
+    (day,) = compare_with_random(setup, tmp_path, workers=1)
+    assert len(day.random["violation_hours"]) == 20
+    assert day.sited["violation_hours"] < day.median("violation_hours")
+    assert (tmp_path / "siting-vs-random.toml").read_text().count('"auto:8"') == 1
 
 
 def test_siting_solve_failure_is_one_short_error(ieee34_master, monkeypatch):

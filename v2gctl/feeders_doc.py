@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -37,8 +37,11 @@ class FeederStudy:
     left_out: str = ""
 
 
+#: Feeders whose ``auto:N`` is also compared with random placements, at these load scales.
+SITING_SCALES = {"ieee123": (1.0, 1.4)}
+
 STUDIES = {
-    "ieee123": FeederStudy("ieee123", 8, 1.0, ("none", "droop", "droop-coord", "oracle")),
+    "ieee123": FeederStudy("ieee123", 8, 1.0, ("none", "droop", "droop-coord", "oracle", "mpc")),
     "ieee8500": FeederStudy(
         "ieee8500",
         20,
@@ -109,6 +112,43 @@ def study_section(study: FeederStudy) -> list[str]:
     return lines
 
 
+def siting_section(feeder: str, load_scales: tuple[float, ...]) -> list[str]:
+    """Markdown: ``auto:N`` against random placements with droop, no EV limits (issue 16)."""
+    import tempfile
+
+    from v2gctl.siting_vs_random import SitingSetup, compare_with_random
+
+    study = STUDIES[feeder]
+    setup = SitingSetup(feeder, study.hubs, profiles=PROFILES)
+    days = []
+    for scale in load_scales:
+        with tempfile.TemporaryDirectory(prefix="siting-vs-random-") as folder:
+            days += compare_with_random(replace(setup, load_scale=scale), Path(folder))
+    lines = [
+        f"### `auto:{setup.count}` against {setup.draws} random placements",
+        "",
+        f"{setup.draws} placements of {setup.count} hubs drawn uniformly from the same "
+        f"candidates (`siting.random_placements`, seed 0), each day with {setup.controller} "
+        "and no EV limits; `python benchmarks/siting_vs_random.py [--load-scale X]` prints "
+        "the same sweep. Figures: auto · random median (random range).",
+        "",
+        "| day | auto buses | violation h | random with more h / equal | mean | min | node min |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for day in days:
+        cells = [
+            f"{day.sited[k]:{fmt}} · {day.median(k):{fmt}} "
+            f"({min(day.random[k]):{fmt}}-{max(day.random[k]):{fmt}})"
+            for k, fmt in (("violation_hours", ".0f"), ("mean", ".4f"), ("min", ".4f"),
+                           ("node_min_pu", ".3f"))
+        ]  # fmt: skip
+        lines.append(
+            f"| {day.profile} × {day.load_scale:g} | {', '.join(day.buses)} | {cells[0]} | "
+            f"{day.fewer_hours_than()} / {day.equal_hours()} | {' | '.join(cells[1:])} |"
+        )
+    return [*lines, ""]
+
+
 def render(feeders: list[str]) -> str:
     lines = [
         "# Beyond IEEE 34: the 123- and 8500-node feeders",
@@ -122,12 +162,14 @@ def render(feeders: list[str]) -> str:
         "nodes (`--metric-nodes all`, the default) and over the primary nodes "
         "(`--metric-nodes primary`, base >= 1 kV). The IEEE 8500 day is scaled by 0.4: its "
         "nominal load is 10x IEEE 34's, and at the unscaled peaks (λ 1.5 and 3.0) the feeder "
-        "collapses (see `feeders/ieee8500/README.md`). The shared-weights policy and `mpc` "
-        "rows of issue 16 are not here yet (neither exists).",
+        "collapses (see `feeders/ieee8500/README.md`). The shared-weights policy rows of "
+        "issue 16 are not here yet.",
         "",
     ]
     for name in feeders:
         lines += study_section(STUDIES[name])
+        if name in SITING_SCALES:
+            lines += siting_section(name, SITING_SCALES[name])
     return "\n".join(lines).rstrip() + "\n"
 
 

@@ -39,7 +39,7 @@ def scenario_options(func: Callable[..., Any]) -> Callable[..., Any]:
             default="890",
             show_default=True,
             help="Comma-separated hub buses, e.g. 890,844,832,830,860, or auto:N to site N hubs "
-            "on three-phase primary buses (greedy on voltage sensitivity at the day's peak).",
+            "on three-phase primary buses (greedy on the day's violation hours with local droop).",
         ),
         click.option(
             "--feeder",

@@ -86,7 +86,7 @@ class SweepGrid:
     def sitings(self) -> dict[tuple[str, tuple[str, ...], float], Any]:
         """Site every ``auto:N`` hub set once per (profile, load scale), on first call.
 
-        The siting depends on the day's peak load multiplier (profile times scale) and the
+        The siting depends on the day's hourly load multipliers (profile times scale) and the
         shared fields (feeder, ratings, metric nodes), never on the seed, the controller or the
         fleet, so every task of one (profile, hub set, scale) gets the same buses.
         """

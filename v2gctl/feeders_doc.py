@@ -4,7 +4,9 @@ Run ``python -m v2gctl.feeders_doc`` (``--output PATH`` to write elsewhere, ``--
 ieee123`` for one). For each feeder it sites its hubs with ``auto:N`` (:mod:`v2gctl.siting`),
 runs every controller of :data:`STUDIES` with and without EV constraints on both shipped days
 (scaled where the feeder's nominal load asks for it), taps held as in the paper, and writes the
-day's figures over all nodes and over the primary nodes alone. Minutes on two cores (the
+day's figures over all nodes and over the primary nodes alone; on the feeders of
+:data:`SITING_SCALES` it also runs ``auto:N`` against random placements
+(:mod:`v2gctl.siting_vs_random`). Minutes on two cores (the
 8500-node days dominate); the output holds no timings, so it changes only with a number.
 """
 
@@ -47,9 +49,10 @@ STUDIES = {
         20,
         0.4,
         ("none", "droop", "droop-coord"),
-        "oracle: one LP per hour over 8531 nodes and 20 hubs, each re-linearised by a solve "
-        "per hub, is far slower here than the other rows together; run it with "
-        "`v2gctl compare --feeder ieee8500 --load-scale 0.4 --hubs auto:20 --controllers oracle`",
+        "oracle and mpc: one LP per hour over 8531 nodes and 20 hubs, each re-linearised by a "
+        "solve per hub, is far slower here than the other rows together (mpc re-plans the rest "
+        "of the day every hour with the same planner); run them with `v2gctl compare --feeder "
+        "ieee8500 --load-scale 0.4 --hubs auto:20 --controllers oracle,mpc`",
     ),
 }
 

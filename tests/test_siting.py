@@ -111,6 +111,15 @@ def test_estimated_droop_outputs_are_the_curve_at_their_own_voltages(ieee123_agg
     assert (np.abs(u) <= 1.0).all()
 
 
+def test_a_day_without_v2g_hours_sites_the_weakest_buses(ieee34_master):
+    """No active hour: every placement's day is the same, so the largest own-bus effect wins."""
+    idle_day = {**SITE, "v2g_active": [False] * len(MILD.load_multiplier)}
+    estimate = day_estimate(ieee34_master, 1, **idle_day)
+    own = dict(zip(estimate.candidates, np.diag(estimate.mutual), strict=True))
+    chosen = site_hubs(ieee34_master, 2, **idle_day).buses
+    assert len(set(chosen)) == 2 and own[chosen[0]] == max(own.values())
+
+
 def test_candidates_are_distribution_primary_buses(ieee34_master):
     engine = FeederEngine(ieee34_master)
     candidates = candidate_buses(engine)

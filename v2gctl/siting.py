@@ -129,6 +129,8 @@ class DayEstimate:
         gain = RESPONSE_SLOPE * np.abs(m).sum(axis=2).max(axis=1)
         step = (1.0 / (1.0 + gain))[None, :, None]
         u = np.zeros(v_idle.shape)
+        if not u.size:  # a day without V2G hours
+            return u
         for _ in range(MAX_RESPONSE_ITERATIONS):
             change = PAPER(v_idle + np.einsum("pba,hpa->hpb", m, u)) - u
             u += step * change
@@ -265,7 +267,7 @@ def _idle_day(engine: FeederEngine, load_multipliers: np.ndarray) -> np.ndarray:
     for lam in load_multipliers:
         engine.set_load_multiplier(float(lam))
         rows.append(_solved(engine, f"with the hubs idle (hour at load multiplier {lam:g})"))
-    return np.array(rows).reshape(len(load_multipliers), -1)
+    return np.array(rows).reshape(len(load_multipliers), len(engine.node_names))
 
 
 def _solved(engine: FeederEngine, what: str) -> np.ndarray:

@@ -133,8 +133,10 @@ class Oracle(Controller):
 
         if self._engine is None:
             from v2gctl.optimal.forecast import planning_engine
+            from v2gctl.optimal.sensitivity import SensitivityCache
 
             self._engine = planning_engine(self.context)
+            self._sensitivities = SensitivityCache()
         return DayPlanner(
             self._engine,
             self.day(seed),
@@ -146,6 +148,7 @@ class Oracle(Controller):
             v_max=self.v_max,
             objective=self.objective,
             charge=charge,
+            sensitivities=self._sensitivities,
         )
 
     def _best_plan(self, seed: int) -> Any:

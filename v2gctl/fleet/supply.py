@@ -11,6 +11,7 @@ State lives in arrays of shape ``(n_hubs, evs_per_hub)``.
 
 from __future__ import annotations
 
+import copy
 from typing import NamedTuple
 
 import numpy as np
@@ -37,6 +38,25 @@ class FleetSupply:
         self._no_energy = np.zeros(len(hubs))
         self._no_energy.flags.writeable = False
         self.reset(seed)
+
+    #: What a copy shares: the configuration and models, and the drawn state (replaced,
+    #: never changed in place).
+    _SHARED = frozenset({"cfg", "hubs", "pack", "_drawn", "_floor_integral", "_no_energy"})
+
+    def __deepcopy__(self, memo: dict) -> FleetSupply:
+        """An independent copy that shares what never changes: a day planner copies the
+        fleet before every hour of every replay. The committed hours' log is copied as a
+        list (its arrays are never changed in place, see :class:`_Hour`)."""
+        new = object.__new__(type(self))
+        memo[id(self)] = new
+        for key, value in vars(self).items():
+            if key in self._SHARED:
+                new.__dict__[key] = value
+            elif key == "_log":
+                new.__dict__[key] = list(value)
+            else:
+                new.__dict__[key] = copy.deepcopy(value, memo)
+        return new
 
     @property
     def shape(self) -> tuple[int, int]:

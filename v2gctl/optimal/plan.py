@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 
 from v2gctl.engine import FeederEngine
-from v2gctl.optimal.sensitivity import solve_at
+from v2gctl.optimal.sensitivity import SensitivityCache, solve_at
 from v2gctl.optimal.slp import POLYGON, HourLimits, solve_hour
 from v2gctl.profiles import DayProfile
 from v2gctl.supply import HubSupply
@@ -60,6 +60,8 @@ LEVEL_MARGIN = 5e-5
 MAXIMISE = 2.0
 #: Tries of a charge share (each one OpenDSS solve).
 CHARGE_STEPS = 6
+#: Hour solutions a planner remembers before it starts again (each a few setpoints).
+SOLVED_ENTRIES = 50_000
 #: ``table``: fewest violation hours, then the highest hourly-mean minimum, then the least
 #: energy; ``hours``: fewest violation hours, then the least energy.
 OBJECTIVES = ("table", "hours")
@@ -120,6 +122,13 @@ def _inside(limits: HourLimits, x: np.ndarray) -> np.ndarray:
     return x
 
 
+def _limits_key(limits: HourLimits) -> tuple:
+    """The hour's limits as a hashable key (exact: the same bytes, the same SLP)."""
+    s_cap = None if limits.s_cap is None else limits.s_cap.tobytes()
+    arrays = (limits.p_lo, limits.p_hi, limits.q_max)
+    return (*(a.tobytes() for a in arrays), s_cap, limits.eta, limits.apparent)
+
+
 class DayPlanner:
     """Plans a day on a private engine and a private supply copy.
 
@@ -140,6 +149,8 @@ class DayPlanner:
         level_steps: bisection steps of the water level.
         protect_fixed: lift unfixed hours only once no fixed hour lies ahead (a plan on a
             forecast cannot count on the energy its fixed hours were planned to leave).
+        sensitivities: the Jacobians measured on ``engine`` (share one between planners on
+            the same engine; a new one by default).
     """
 
     def __init__(
@@ -160,6 +171,7 @@ class DayPlanner:
         first_hour_only: bool = False,
         level_steps: int = LEVEL_STEPS,
         protect_fixed: bool = False,
+        sensitivities: SensitivityCache | None = None,
     ) -> None:
         self.engine = engine
         self.profile = profile
@@ -173,6 +185,10 @@ class DayPlanner:
         self.active = [h for h in profile.hours if profile.v2g_active[h] and h >= first_hour]
         self._idle: dict[tuple[int, float], np.ndarray] = {}
         self._warm: dict[int, np.ndarray] = {}
+        # The day is replayed many times: an hour often meets the same limits, target and
+        # warm start again, and the SLP is deterministic in them.
+        self._solved: dict[tuple, np.ndarray] = {}
+        self.sensitivities = SensitivityCache() if sensitivities is None else sensitivities
         self.simulations = 0
 
     def restart(
@@ -193,18 +209,33 @@ class DayPlanner:
         return self._idle[key]
 
     def solve(self, hour: int, limits: HourLimits, target: float) -> np.ndarray:
-        """The hour's SLP optimum (kW, kvar), warm-started from the last answer for the hour."""
+        """The hour's SLP optimum (kW, kvar), warm-started from the last answer for the hour;
+        an hour met again with the same λ, limits, target and warm start is not re-solved."""
+        lam = float(self.profile.load_multiplier[hour])
+        warm = self._warm.get(hour)
+        key = (hour, lam, target, _limits_key(limits), None if warm is None else warm.tobytes())
+        x = self._solved.get(key)
+        if x is None:
+            x = self._solve(hour, limits, target, warm)
+            if len(self._solved) >= SOLVED_ENTRIES:
+                self._solved.clear()
+            self._solved[key] = x
+        self._warm[hour] = x
+        return x
+
+    def _solve(
+        self, hour: int, limits: HourLimits, target: float, warm: np.ndarray | None
+    ) -> np.ndarray:
         v_idle = self.idle_voltages(hour)
         self.engine.set_load_multiplier(float(self.profile.load_multiplier[hour]))
-        warm = self._warm.get(hour)
         x0 = None if warm is None else _inside(limits, warm)
         cap = np.maximum(self.v_max, v_idle)
-        sol = solve_hour(self.engine, limits, target, cap, x0)
+        cache = self.sensitivities
+        sol = solve_hour(self.engine, limits, target, cap, x0, sensitivities=cache)
         if x0 is not None and sol.violation > 1e-6 and x0.any():
-            cold = solve_hour(self.engine, limits, target, cap, None)
+            cold = solve_hour(self.engine, limits, target, cap, None, sensitivities=cache)
             if (cold.violation, cold.cost) < (sol.violation, sol.cost):
                 sol = cold
-        self._warm[hour] = sol.x
         return sol.x
 
     # -- simulating a day ----------------------------------------------------------------

@@ -2,7 +2,8 @@
 
 Finite differences on a private :class:`~v2gctl.engine.FeederEngine` (the same hub model as the
 simulator's, so a hub that sags below ``vminpu`` shows its smaller real gain): one extra solve
-per hub and quantity (a solve costs ~0.06 ms).
+per hub and quantity (a solve costs ~0.06 ms). :class:`SensitivityCache` keeps what was
+measured, since a day planner asks for the same Jacobian many times.
 """
 
 from __future__ import annotations
@@ -23,12 +24,19 @@ def solve_at(engine: FeederEngine, x: np.ndarray) -> np.ndarray:
 
 
 def jacobian(
-    engine: FeederEngine, x: np.ndarray, v: np.ndarray, lower: np.ndarray, upper: np.ndarray
+    engine: FeederEngine,
+    x: np.ndarray,
+    v: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    *,
+    restore: bool = True,
 ) -> np.ndarray:
     """(nodes x 2n) dV/dx at ``x`` (where the voltages are ``v``), pu per kW / kvar.
 
     Each step points into the box ``[lower, upper]`` so that a probe never asks more than
-    the rating; the engine is left at ``x``.
+    the rating; the engine is left at ``x`` (``restore=False``: at the last probe, which
+    saves a solve when the next one moves it anyway).
     """
     span = np.maximum(upper - lower, 1e-9)
     jac = np.empty((len(v), len(x)))
@@ -39,5 +47,50 @@ def jacobian(
         probe = x.copy()
         probe[k] += h
         jac[:, k] = (solve_at(engine, probe) - v) / h
-    solve_at(engine, x)
+    if restore:
+        solve_at(engine, x)
     return jac
+
+
+#: Bytes of Jacobians a :class:`SensitivityCache` keeps before it starts again.
+CACHE_BYTES = 64 * 2**20
+
+
+class SensitivityCache:
+    """Jacobians already measured on one engine, by (λ, point, box).
+
+    A day planner solves the same hour from the same point again and again (each replay of
+    the day, each greedy and bisection step; an ``mpc`` re-plan every hour): most
+    Jacobians it asks for were measured before (about three in four on a five-hub EV day),
+    and each costs one OpenDSS solve per hub and quantity. Keep one cache per engine.
+    """
+
+    def __init__(self, max_bytes: int = CACHE_BYTES) -> None:
+        self.max_bytes = max_bytes
+        self._store: dict[tuple, np.ndarray] = {}
+        self._bytes = 0
+        self.hits = self.misses = 0
+
+    def jacobian(
+        self,
+        engine: FeederEngine,
+        x: np.ndarray,
+        v: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+    ) -> np.ndarray:
+        """:func:`jacobian`, measured once per (λ, ``x``, box). The engine is left anywhere
+        (at the last probe, or untouched on a hit): the caller's next solve moves it."""
+        key = (engine.load_multiplier, x.tobytes(), lower.tobytes(), upper.tobytes())
+        jac = self._store.get(key)
+        if jac is not None and jac.shape[0] == len(v):
+            self.hits += 1
+            return jac
+        self.misses += 1
+        jac = jacobian(engine, x, v, lower, upper, restore=False)
+        if self._bytes + jac.nbytes > self.max_bytes:
+            self._store.clear()
+            self._bytes = 0
+        self._store[key] = jac
+        self._bytes += jac.nbytes
+        return jac

@@ -17,12 +17,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import highspy
 import numpy as np
-from scipy.optimize import linprog
 
 from v2gctl.engine import FeederEngine
 from v2gctl.errors import SolveError
-from v2gctl.optimal.sensitivity import jacobian, solve_at
+from v2gctl.optimal.sensitivity import SensitivityCache, solve_at
 
 #: Facets of the polygon that stands in for the apparent-power circle (inscribed for the
 #: limit, so the supply never has to scale a request down; circumscribed for the cost).
@@ -32,6 +32,7 @@ VIOLATION_TOL = 2e-5
 #: Weight of |Q| in the cost when vars cost no battery energy (makes the optimum unique).
 FREE_Q_WEIGHT = 1e-3
 _ANGLES = np.linspace(0.0, 2.0 * np.pi, POLYGON, endpoint=False)
+INF = highspy.kHighsInf
 
 
 @dataclass(frozen=True)
@@ -89,8 +90,14 @@ def solve_hour(
     *,
     max_iterations: int = 25,
     min_step: float = 0.05,
+    sensitivities: SensitivityCache | None = None,
 ) -> HourSolution:
-    """The hour's optimum from ``x0`` (default idle); the engine is left at the answer."""
+    """The hour's optimum from ``x0`` (default idle); the engine is left at the answer.
+
+    ``sensitivities`` keeps the Jacobians measured (pass one per engine to reuse them
+    between calls; a fresh one by default, which still reuses a Jacobian after a rejected
+    step).
+    """
     lo, hi = limits.box()
     x = np.zeros(2 * limits.n) if x0 is None else np.clip(x0, lo, hi)
     solves = 1
@@ -102,14 +109,17 @@ def solve_hour(
     f, c = violation(v, target, v_cap), limits.cost(x)
     if f == 0.0 and not x.any():
         return HourSolution(x, v, float(v.mean()), f, c, 0, solves)
+    cache = SensitivityCache() if sensitivities is None else sensitivities
+    lp = HourLP(limits)
     f_best = f
     radius = float(np.max(hi - lo))
     it = 0
     for it in range(1, max_iterations + 1):  # noqa: B007 - reported
-        jac = jacobian(engine, x, v, lo, hi)
-        solves += len(x)
+        misses = cache.misses
+        jac = cache.jacobian(engine, x, v, lo, hi)
+        solves += len(x) * (cache.misses - misses)
         step_lo, step_hi = np.maximum(lo, x - radius), np.minimum(hi, x + radius)
-        x_new = _lp_step(limits, jac, v, x, target, v_cap, step_lo, step_hi)
+        x_new = lp.step(jac, v, x, target, v_cap, step_lo, step_hi)
         step = 0.0 if x_new is None else float(np.max(np.abs(x_new - x)))
         if x_new is None or step < min_step:
             break
@@ -129,82 +139,138 @@ def solve_hour(
         radius = 0.3 * step
         if radius < min_step:
             break
-        solve_at(engine, x)
     solve_at(engine, x)
     return HourSolution(x, v, float(v.mean()), f, c, it, solves)
 
 
-def _lp_step(
-    limits: HourLimits,
-    jac: np.ndarray,
-    v: np.ndarray,
-    x: np.ndarray,
-    target: float,
-    v_cap: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-) -> np.ndarray | None:
-    """Both lexicographic stages on the linear model ``v + jac (y - x)`` within [lo, hi]."""
+def _polygon_rows(limits: HourLimits, n_cols: int) -> tuple[np.ndarray, np.ndarray]:
+    """The rows that depend on the limits only (dense, ``A r <= b``): the inscribed
+    apparent-power polygon and the cost epigraph ``a P + b Q <= c`` of each hub."""
     n, m = limits.n, 2 * limits.n
-    grad = jac.mean(axis=0)
-    # Only nodes that could reach their cap inside the box need a row.
-    reach = v + np.abs(jac) @ np.maximum(hi - x, x - lo)
-    near = np.flatnonzero(reach > v_cap)
-    k = len(near)
-    # Variables: y (m), s (1), o (k), c (n).
-    nv = m + 1 + k + n
-    rows, rhs = [], []
-
-    def row() -> np.ndarray:
-        return np.zeros(nv)
-
-    r = row()  # target - mean(y) <= s
-    r[:m], r[m] = -grad, -1.0
-    rows.append(r)
-    rhs.append(v.mean() - target - grad @ x)
-    for j, i in enumerate(near):  # v_i(y) - o_j <= cap_i
-        r = row()
-        r[:m], r[m + 1 + j] = jac[i], -1.0
-        rows.append(r)
-        rhs.append(v_cap[i] - v[i] + jac[i] @ x)
     cos, sin = np.cos(_ANGLES), np.sin(_ANGLES)
+    if limits.apparent:
+        pairs = np.column_stack([cos, sin]) / limits.eta
+    else:
+        e, w = 1.0 / limits.eta, FREE_Q_WEIGHT
+        pairs = np.array([(e, w), (e, -w), (-e, w), (-e, -w)])
+    blocks, rhs = [], []
     for h in range(n):
-        c_col = m + 1 + k + h
         if limits.s_cap is not None:
-            for a, b in zip(cos, sin, strict=True):
-                r = row()
-                r[h], r[n + h] = a, b
-                rows.append(r)
-                rhs.append(limits.s_cap[h] * np.cos(np.pi / POLYGON))
-        if limits.apparent:
-            pairs = [(a / limits.eta, b / limits.eta) for a, b in zip(cos, sin, strict=True)]
+            r = np.zeros((POLYGON, n_cols))
+            r[:, h], r[:, n + h] = cos, sin
+            blocks.append(r)
+            rhs.append(np.full(POLYGON, limits.s_cap[h] * np.cos(np.pi / POLYGON)))
+        r = np.zeros((len(pairs), n_cols))
+        r[:, h], r[:, n + h], r[:, m + 1 + h] = pairs[:, 0], pairs[:, 1], -1.0
+        blocks.append(r)
+        rhs.append(np.zeros(len(pairs)))
+    return np.vstack(blocks), np.concatenate(rhs)
+
+
+def _csr(a: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """Dense rows as HiGHS wants them: nonzeros, row starts, column indices, values."""
+    rows, cols = np.nonzero(a)
+    starts = np.searchsorted(rows, np.arange(a.shape[0])).astype(np.int32)
+    return len(cols), starts, cols.astype(np.int32), a[rows, cols]
+
+
+class HourLP:
+    """Both lexicographic stages of one hour's LP in one HiGHS model, built once per
+    :func:`solve_hour` and updated at every iterate, so each solve starts from the last
+    basis (stage 2 from stage 1's, the next iterate from this one's).
+
+    Columns: ``y`` (m setpoints), ``s`` (the mean's shortfall), ``c`` (n hub costs), then
+    one excess ``o`` per node that has been near its cap at some iterate. Rows: the limits'
+    polygon and cost rows (fixed), the stage-2 cap ``s + sum(o) <= f1``, then the
+    linearisation (the mean row and one row per node near its cap), replaced each iterate.
+    A node no longer near keeps its ``o`` (free of rows, so 0 in stage 1; harmless in 2).
+    """
+
+    def __init__(self, limits: HourLimits) -> None:
+        self.n, self.m = limits.n, 2 * limits.n
+        n, m = self.n, self.m
+        h = highspy.Highs()
+        h.setOptionValue("output_flag", False)
+        h.setOptionValue("simplex_strategy", 1)  # dual simplex, as scipy's "highs" runs it
+        lo, hi = limits.box()
+        n_cols = m + 1 + n
+        col_lo = np.concatenate([lo, [0.0], np.full(n, -INF)])
+        col_hi = np.concatenate([hi, [INF], np.full(n, INF)])
+        empty_i, empty_f = np.zeros(n_cols, dtype=np.int32), np.array([])
+        h.addCols(n_cols, np.zeros(n_cols), col_lo, col_hi, 0, empty_i, empty_i[:0], empty_f)
+        a, b = _polygon_rows(limits, n_cols)
+        h.addRows(len(b), np.full(len(b), -INF), b, *_csr(a))
+        self.cap_row = len(b)
+        h.addRows(1, np.array([-INF]), np.array([INF]), 1, np.zeros(1, np.int32),
+                  np.array([m], np.int32), np.ones(1))  # fmt: skip
+        self.first_lin = self.cap_row + 1
+        self.n_lin = 0
+        self.excess: dict[int, int] = {}  # node -> its o column
+        self.highs = h
+
+    def _excess_columns(self, near: np.ndarray) -> np.ndarray:
+        h = self.highs
+        for i in near.tolist():
+            if i not in self.excess:
+                col = self.m + 1 + self.n + len(self.excess)
+                h.addCol(0.0, 0.0, INF, 0, np.zeros(0, np.int32), np.zeros(0))
+                h.changeCoeff(self.cap_row, col, 1.0)
+                self.excess[i] = col
+        return np.array([self.excess[i] for i in near.tolist()], dtype=int)
+
+    def _stage(self, first: bool) -> bool:
+        """Stage 1 (minimise ``s + sum(o)``) or 2 (minimise ``sum(c)``); True if optimal."""
+        h, m, n = self.highs, self.m, self.n
+        n_cols = m + 1 + n + len(self.excess)
+        cost = np.zeros(n_cols)
+        if first:
+            cost[m] = 1.0
+            cost[m + 1 + n :] = 1.0
         else:
-            w = FREE_Q_WEIGHT
-            e = 1.0 / limits.eta
-            pairs = [(e, w), (e, -w), (-e, w), (-e, -w)]
-        for a, b in pairs:  # a P + b Q <= c
-            r = row()
-            r[h], r[n + h], r[c_col] = a, b, -1.0
-            rows.append(r)
-            rhs.append(0.0)
-    a_ub, b_ub = np.array(rows), np.array(rhs)
-    bounds = [(float(a), float(b)) for a, b in zip(lo, hi, strict=True)]
-    bounds += [(0.0, None)] * (1 + k) + [(None, None)] * n
-    first = np.zeros(nv)
-    first[m : m + 1 + k] = 1.0
-    res = linprog(first, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
-    if res.status != 0:
-        return None
-    # Stage 2: the cheapest point whose violation is within a hair of stage 1's optimum.
-    cap_row = first.copy()
-    second = np.zeros(nv)
-    second[m + 1 + k :] = 1.0
-    res2 = linprog(
-        second,
-        A_ub=np.vstack([a_ub, cap_row]),
-        b_ub=np.append(b_ub, res.fun + 1e-9),
-        bounds=bounds,
-        method="highs",
-    )
-    y = res2.x if res2.status == 0 else res.x
-    return np.clip(y[:m], lo, hi)
+            cost[m + 1 : m + 1 + n] = 1.0
+        h.changeColsCost(n_cols, np.arange(n_cols, dtype=np.int32), cost)
+        h.run()
+        return h.getModelStatus() == highspy.HighsModelStatus.kOptimal
+
+    def step(
+        self,
+        jac: np.ndarray,
+        v: np.ndarray,
+        x: np.ndarray,
+        target: float,
+        v_cap: np.ndarray,
+        lo: np.ndarray,
+        hi: np.ndarray,
+    ) -> np.ndarray | None:
+        """Both lexicographic stages on the linear model ``v + jac (y - x)`` within [lo, hi]."""
+        h, m = self.highs, self.m
+        grad = jac.mean(axis=0)
+        # Only nodes that could reach their cap inside the box need a row.
+        reach = v + np.abs(jac) @ np.maximum(hi - x, x - lo)
+        near = np.flatnonzero(reach > v_cap)
+        cols = self._excess_columns(near)
+        n_cols = m + 1 + self.n + len(self.excess)
+        lin = np.zeros((1 + len(near), n_cols))
+        lin[0, :m], lin[0, m] = -grad, -1.0  # target - mean(y) <= s
+        lin[1:, :m] = jac[near]  # v_i(y) - o_i <= cap_i
+        lin[np.arange(1, 1 + len(near)), cols] = -1.0
+        rhs = np.concatenate(
+            [[v.mean() - target - grad @ x], v_cap[near] - v[near] + jac[near] @ x]
+        )
+        if self.n_lin:
+            h.deleteRows(self.n_lin, np.arange(self.first_lin, self.first_lin + self.n_lin,
+                                               dtype=np.int32))  # fmt: skip
+        h.addRows(len(rhs), np.full(len(rhs), -INF), rhs, *_csr(lin))
+        self.n_lin = len(rhs)
+        h.changeColsBounds(m, np.arange(m, dtype=np.int32), lo, hi)
+        free = np.array([-INF]), np.array([INF])
+        h.changeRowsBounds(1, np.array([self.cap_row], np.int32), *free)
+        if not self._stage(first=True):
+            return None
+        sol = np.array(h.getSolution().col_value)
+        # Stage 2: the cheapest point whose violation is within a hair of stage 1's optimum.
+        f1 = float(sol[m] + sol[m + 1 + self.n :].sum())
+        h.changeRowsBounds(1, np.array([self.cap_row], np.int32), free[0], np.array([f1 + 1e-9]))
+        if self._stage(first=False):
+            sol = np.array(h.getSolution().col_value)
+        return np.clip(sol[:m], lo, hi)

@@ -179,11 +179,14 @@ class HourLP:
     :func:`solve_hour` and updated at every iterate, so each solve starts from the last
     basis (stage 2 from stage 1's, the next iterate from this one's).
 
-    Columns: ``y`` (m setpoints), ``s`` (the mean's shortfall), ``c`` (n hub costs), then
-    one excess ``o`` per node that has been near its cap at some iterate. Rows: the limits'
-    polygon and cost rows (fixed), the stage-2 cap ``s + sum(o) <= f1``, then the
-    linearisation (the mean row and one row per node near its cap), replaced each iterate.
-    A node no longer near keeps its ``o`` (free of rows, so 0 in stage 1; harmless in 2).
+    Columns: ``y`` (m setpoints), ``s`` (the mean's shortfall), ``c`` (n hub costs, >= 0 as
+    every cost row implies), then one excess ``o`` per node that has been near its cap at
+    some iterate (a node no longer near keeps its ``o``: free of rows, 0 in stage 1,
+    harmless in 2). Rows: the stage-2 cap ``s + sum(o) <= f1``; the linearisation (the mean
+    row and one row per node near its cap), replaced each iterate; and the limits' polygon
+    and cost rows, added lazily: a row enters the model once an optimum violates it, and
+    stays. An optimum that violates none of the rows left out is the full LP's optimum, and
+    HiGHS's time grows with the rows (a few instead of 160 for five EV hubs).
     """
 
     def __init__(self, limits: HourLimits) -> None:
@@ -194,17 +197,17 @@ class HourLP:
         h.setOptionValue("simplex_strategy", 1)  # dual simplex, as scipy's "highs" runs it
         lo, hi = limits.box()
         n_cols = m + 1 + n
-        col_lo = np.concatenate([lo, [0.0], np.full(n, -INF)])
-        col_hi = np.concatenate([hi, [INF], np.full(n, INF)])
+        col_lo = np.concatenate([lo, np.zeros(1 + n)])
+        col_hi = np.concatenate([hi, np.full(1 + n, INF)])
         empty_i, empty_f = np.zeros(n_cols, dtype=np.int32), np.array([])
         h.addCols(n_cols, np.zeros(n_cols), col_lo, col_hi, 0, empty_i, empty_i[:0], empty_f)
-        a, b = _polygon_rows(limits, n_cols)
-        h.addRows(len(b), np.full(len(b), -INF), b, *_csr(a))
-        self.cap_row = len(b)
         h.addRows(1, np.array([-INF]), np.array([INF]), 1, np.zeros(1, np.int32),
                   np.array([m], np.int32), np.ones(1))  # fmt: skip
-        self.first_lin = self.cap_row + 1
-        self.n_lin = 0
+        self.cap_row = 0
+        self.fixed_a, self.fixed_b = _polygon_rows(limits, n_cols)
+        self.left_out = np.ones(len(self.fixed_b), dtype=bool)
+        #: Per model row: -1 the cap, -2 a linearisation row, k >= 0 fixed row k.
+        self.rows: list[int] = [-1]
         self.excess: dict[int, int] = {}  # node -> its o column
         self.highs = h
 
@@ -218,8 +221,19 @@ class HourLP:
                 self.excess[i] = col
         return np.array([self.excess[i] for i in near.tolist()], dtype=int)
 
-    def _stage(self, first: bool) -> bool:
-        """Stage 1 (minimise ``s + sum(o)``) or 2 (minimise ``sum(c)``); True if optimal."""
+    def _linearisation(self, lin: np.ndarray, rhs: np.ndarray) -> None:
+        """Replace the linearisation rows."""
+        h = self.highs
+        old = [k for k, kind in enumerate(self.rows) if kind == -2]
+        if old:
+            h.deleteRows(len(old), np.array(old, dtype=np.int32))
+            self.rows = [kind for kind in self.rows if kind != -2]
+        h.addRows(len(rhs), np.full(len(rhs), -INF), rhs, *_csr(lin))
+        self.rows += [-2] * len(rhs)
+
+    def _stage(self, first: bool) -> np.ndarray | None:
+        """Stage 1 (minimise ``s + sum(o)``) or 2 (minimise ``sum(c)``): the optimum over
+        every row (the left-out rows it violates added until it violates none)."""
         h, m, n = self.highs, self.m, self.n
         n_cols = m + 1 + n + len(self.excess)
         cost = np.zeros(n_cols)
@@ -229,8 +243,19 @@ class HourLP:
         else:
             cost[m + 1 : m + 1 + n] = 1.0
         h.changeColsCost(n_cols, np.arange(n_cols, dtype=np.int32), cost)
-        h.run()
-        return h.getModelStatus() == highspy.HighsModelStatus.kOptimal
+        while True:
+            h.run()
+            if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+                return None
+            sol = np.array(h.getSolution().col_value)
+            out = np.flatnonzero(self.left_out)
+            broken = out[self.fixed_a[out] @ sol[: m + 1 + n] > self.fixed_b[out] + 1e-9]
+            if not len(broken):
+                return sol
+            a, b = self.fixed_a[broken], self.fixed_b[broken]
+            h.addRows(len(b), np.full(len(b), -INF), b, *_csr(a))
+            self.left_out[broken] = False
+            self.rows += broken.tolist()
 
     def step(
         self,
@@ -257,20 +282,15 @@ class HourLP:
         rhs = np.concatenate(
             [[v.mean() - target - grad @ x], v_cap[near] - v[near] + jac[near] @ x]
         )
-        if self.n_lin:
-            h.deleteRows(self.n_lin, np.arange(self.first_lin, self.first_lin + self.n_lin,
-                                               dtype=np.int32))  # fmt: skip
-        h.addRows(len(rhs), np.full(len(rhs), -INF), rhs, *_csr(lin))
-        self.n_lin = len(rhs)
+        self._linearisation(lin, rhs)
         h.changeColsBounds(m, np.arange(m, dtype=np.int32), lo, hi)
         free = np.array([-INF]), np.array([INF])
         h.changeRowsBounds(1, np.array([self.cap_row], np.int32), *free)
-        if not self._stage(first=True):
+        sol = self._stage(first=True)
+        if sol is None:
             return None
-        sol = np.array(h.getSolution().col_value)
         # Stage 2: the cheapest point whose violation is within a hair of stage 1's optimum.
         f1 = float(sol[m] + sol[m + 1 + self.n :].sum())
         h.changeRowsBounds(1, np.array([self.cap_row], np.int32), free[0], np.array([f1 + 1e-9]))
-        if self._stage(first=False):
-            sol = np.array(h.getSolution().col_value)
-        return np.clip(sol[:m], lo, hi)
+        sol2 = self._stage(first=False)
+        return np.clip((sol if sol2 is None else sol2)[:m], lo, hi)

@@ -342,6 +342,19 @@ class FeederEngine:
         self._setpoints = new
         self._apply(new)
 
+    def set_hub_setpoint(self, index: int, p_kw: float, q_kvar: float) -> None:
+        """One hub's active and reactive setpoint, the others unchanged: a finite-difference
+        probe moves one hub at a time, and writing one generator costs a fifth of five."""
+        if self._setpoints[index, 0] == p_kw and self._setpoints[index, 1] == q_kvar:
+            return
+        self._last_v = None
+        self._setpoints = self._setpoints.copy()
+        self._setpoints[index] = p_kw, q_kvar
+        gens = self._dss.Generators
+        gens.Idx(self._gen_order[index])
+        gens.kW(float(p_kw))
+        gens.kvar(float(q_kvar))
+
     def _apply(self, setpoints: np.ndarray) -> None:
         # Python floats from one tolist: iterating numpy rows made a step's setpoints cost
         # as much as the floor's whole API calls.

@@ -40,13 +40,18 @@ def jacobian(
     """
     span = np.maximum(upper - lower, 1e-9)
     jac = np.empty((len(v), len(x)))
+    n = len(x) // 2
+    solve_at(engine, x)  # usually a no-op: the engine is at x
     for k in range(len(x)):
         h = STEP_SHARE * span[k]
         if x[k] + h > upper[k]:
             h = -h
         probe = x.copy()
         probe[k] += h
-        jac[:, k] = (solve_at(engine, probe) - v) / h
+        hub = k % n
+        engine.set_hub_setpoint(hub, probe[hub], probe[n + hub])  # one hub moves
+        jac[:, k] = (engine.solve() - v) / h
+        engine.set_hub_setpoint(hub, x[hub], x[n + hub])
     if restore:
         solve_at(engine, x)
     return jac

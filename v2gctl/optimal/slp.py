@@ -143,9 +143,10 @@ def solve_hour(
     return HourSolution(x, v, float(v.mean()), f, c, it, solves)
 
 
-def _polygon_rows(limits: HourLimits, n_cols: int) -> tuple[np.ndarray, np.ndarray]:
+def _polygon_rows(limits: HourLimits, n_cols: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The rows that depend on the limits only (dense, ``A r <= b``): the inscribed
-    apparent-power polygon and the cost epigraph ``a P + b Q <= c`` of each hub."""
+    apparent-power polygon and the cost epigraph ``a P + b Q <= c`` of each hub; and each
+    row's group (one polygon or one epigraph)."""
     n, m = limits.n, 2 * limits.n
     cos, sin = np.cos(_ANGLES), np.sin(_ANGLES)
     if limits.apparent:
@@ -209,6 +210,8 @@ class HourLP:
         #: Per model row: -1 the cap, -2 a linearisation row, k >= 0 fixed row k.
         self.rows: list[int] = [-1]
         self.excess: dict[int, int] = {}  # node -> its o column
+        #: Nodes whose cap row some iterate needed (they start in the next iterates' model).
+        self.watched: set[int] = set()
         self.highs = h
 
     def _excess_columns(self, near: np.ndarray) -> np.ndarray:
@@ -221,41 +224,72 @@ class HourLP:
                 self.excess[i] = col
         return np.array([self.excess[i] for i in near.tolist()], dtype=int)
 
-    def _linearisation(self, lin: np.ndarray, rhs: np.ndarray) -> None:
-        """Replace the linearisation rows."""
+    def _linearisation(self, lin: np.ndarray, rhs: np.ndarray, *, replace: bool) -> None:
+        """Add linearisation rows (``replace``: instead of the last iterate's)."""
         h = self.highs
         old = [k for k, kind in enumerate(self.rows) if kind == -2]
-        if old:
+        if replace and old:
             h.deleteRows(len(old), np.array(old, dtype=np.int32))
             self.rows = [kind for kind in self.rows if kind != -2]
         h.addRows(len(rhs), np.full(len(rhs), -INF), rhs, *_csr(lin))
         self.rows += [-2] * len(rhs)
 
-    def _stage(self, first: bool) -> np.ndarray | None:
-        """Stage 1 (minimise ``s + sum(o)``) or 2 (minimise ``sum(c)``): the optimum over
-        every row (the left-out rows it violates added until it violates none)."""
+    def _cap_rows(self, nodes: np.ndarray, *, replace: bool, mean_row: bool = False) -> None:
+        """The rows ``v_i(y) - o_i <= cap_i`` of ``nodes`` on this iterate's model (and,
+        with ``mean_row``, ``target - mean(y) <= s`` first)."""
+        jac, v, x, target, v_cap = self._model
+        m = self.m
+        cols = self._excess_columns(nodes)
+        n_cols = m + 1 + self.n + len(self.excess)
+        first = 1 if mean_row else 0
+        lin = np.zeros((first + len(nodes), n_cols))
+        lin[first:, :m] = jac[nodes]
+        lin[np.arange(first, first + len(nodes)), cols] = -1.0
+        rhs = v_cap[nodes] - v[nodes] + jac[nodes] @ x
+        if mean_row:
+            grad = jac.mean(axis=0)
+            lin[0, :m], lin[0, m] = -grad, -1.0
+            rhs = np.concatenate([[v.mean() - target - grad @ x], rhs])
+        self._linearisation(lin, rhs, replace=replace)
+        self.watched.update(nodes.tolist())
+        self.in_block[nodes] = True
+
+    def _add_broken(self, sol: np.ndarray) -> bool:
+        """Add the left-out rows that ``sol`` violates; False when it violates none."""
         h, m, n = self.highs, self.m, self.n
-        n_cols = m + 1 + n + len(self.excess)
-        cost = np.zeros(n_cols)
-        if first:
-            cost[m] = 1.0
-            cost[m + 1 + n :] = 1.0
-        else:
-            cost[m + 1 : m + 1 + n] = 1.0
-        h.changeColsCost(n_cols, np.arange(n_cols, dtype=np.int32), cost)
-        while True:
-            h.run()
-            if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
-                return None
-            sol = np.array(h.getSolution().col_value)
-            out = np.flatnonzero(self.left_out)
-            broken = out[self.fixed_a[out] @ sol[: m + 1 + n] > self.fixed_b[out] + 1e-9]
-            if not len(broken):
-                return sol
+        out = np.flatnonzero(self.left_out)
+        broken = out[self.fixed_a[out] @ sol[: m + 1 + n] > self.fixed_b[out] + 1e-9]
+        if len(broken):
             a, b = self.fixed_a[broken], self.fixed_b[broken]
             h.addRows(len(b), np.full(len(b), -INF), b, *_csr(a))
             self.left_out[broken] = False
             self.rows += broken.tolist()
+        jac, v, x, _, v_cap = self._model
+        pending = self.near[~self.in_block[self.near]]
+        over = pending[v[pending] + jac[pending] @ (sol[:m] - x) > v_cap[pending] + 1e-9]
+        if len(over):
+            self._cap_rows(over, replace=False)
+        return bool(len(broken) or len(over))
+
+    def _stage(self, first: bool) -> np.ndarray | None:
+        """Stage 1 (minimise ``s + sum(o)``) or 2 (minimise ``sum(c)``): the optimum over
+        every row (the left-out rows it violates added until it violates none)."""
+        h, m, n = self.highs, self.m, self.n
+        while True:
+            n_cols = m + 1 + n + len(self.excess)
+            cost = np.zeros(n_cols)
+            if first:
+                cost[m] = 1.0
+                cost[m + 1 + n :] = 1.0
+            else:
+                cost[m + 1 : m + 1 + n] = 1.0
+            h.changeColsCost(n_cols, np.arange(n_cols, dtype=np.int32), cost)
+            h.run()
+            if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+                return None
+            sol = np.array(h.getSolution().col_value)
+            if not self._add_broken(sol):
+                return sol
 
     def step(
         self,
@@ -269,20 +303,14 @@ class HourLP:
     ) -> np.ndarray | None:
         """Both lexicographic stages on the linear model ``v + jac (y - x)`` within [lo, hi]."""
         h, m = self.highs, self.m
-        grad = jac.mean(axis=0)
-        # Only nodes that could reach their cap inside the box need a row.
+        # Only nodes that could reach their cap inside the box may need a row; of those,
+        # the ones that needed one before start in the model, the rest enter when violated.
         reach = v + np.abs(jac) @ np.maximum(hi - x, x - lo)
-        near = np.flatnonzero(reach > v_cap)
-        cols = self._excess_columns(near)
-        n_cols = m + 1 + self.n + len(self.excess)
-        lin = np.zeros((1 + len(near), n_cols))
-        lin[0, :m], lin[0, m] = -grad, -1.0  # target - mean(y) <= s
-        lin[1:, :m] = jac[near]  # v_i(y) - o_i <= cap_i
-        lin[np.arange(1, 1 + len(near)), cols] = -1.0
-        rhs = np.concatenate(
-            [[v.mean() - target - grad @ x], v_cap[near] - v[near] + jac[near] @ x]
-        )
-        self._linearisation(lin, rhs)
+        self.near = np.flatnonzero(reach > v_cap)
+        self._model = (jac, v, x, target, v_cap)
+        self.in_block = np.zeros(len(v), dtype=bool)
+        watched = np.array([i for i in self.near.tolist() if i in self.watched], dtype=int)
+        self._cap_rows(watched, replace=True, mean_row=True)
         h.changeColsBounds(m, np.arange(m, dtype=np.int32), lo, hi)
         free = np.array([-INF]), np.array([INF])
         h.changeRowsBounds(1, np.array([self.cap_row], np.int32), *free)

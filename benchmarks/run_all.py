@@ -54,7 +54,16 @@ def machine() -> list[str]:
                  if ln.startswith("model name")]  # fmt: skip
         cpu = names[0] if names else cpu
     libs = []
-    for dist in ("v2gctl", "opendssdirect.py", "dss-python", "numpy", "pandas", "scipy", "torch"):
+    for dist in (
+        "v2gctl",
+        "opendssdirect.py",
+        "dss-python",
+        "numpy",
+        "pandas",
+        "scipy",
+        "highspy",
+        "torch",
+    ):
         with contextlib.suppress(PackageNotFoundError):
             libs.append(f"{dist} {version(dist)}")
     return [

@@ -246,11 +246,14 @@ class DayPlanner:
         base: DayPlan | None = None,
         start: int = 0,
         required: Sequence[int] = (),
+        at_least: tuple[Sequence[int], float] | None = None,
     ) -> DayPlan | None:
         """The day with ``targets`` (hour -> target mean; other hours idle).
 
         With ``base`` the hours before ``start`` are taken from it and the supply resumes from
-        its state at ``start``. ``None`` when an hour in ``required`` ends unfixed.
+        its state at ``start``. ``None`` as soon as an hour in ``required`` ends unfixed, or
+        (``at_least = (hours, level)``) an hour in ``hours`` ends below ``level``: the caller
+        would reject the day, so the hours after it are not planned.
         """
         self.simulations += 1
         n_hours, n2 = len(self.profile.load_multiplier), 2 * len(self.p_max)
@@ -292,6 +295,8 @@ class DayPlanner:
             self.engine.set_load_multiplier(lam)
             plan.means[hour] = float(solve_at(self.engine, x).mean())
             if hour in need and plan.means[hour] < self.threshold + FIXED_SLACK:
+                return None
+            if at_least is not None and hour in at_least[0] and plan.means[hour] < at_least[1]:
                 return None
             supply.commit(dispatch, 1.0)
         plan.cost_kwh = float(supply.summary().get("energy_discharged_kwh", 0.0))
@@ -400,7 +405,9 @@ class DayPlanner:
             floor = level + LEVEL_MARGIN
             targets = {h: (max(self.target, floor) if rest == [] else self.target) for h in fixed}
             targets.update({h: max(targets.get(h, floor), floor) for h in lifted})
-            got = self.simulate(targets, base=plan, start=start, required=required)
+            got = self.simulate(
+                targets, base=plan, start=start, required=required, at_least=(lifted, level)
+            )
             if got is not None and min(got.means[h] for h in lifted) >= level:
                 best, lo = got, level
             else:

@@ -3,14 +3,15 @@
 Run: ``python benchmarks/bench_mpc.py [--hubs 890,844,832,830,860] [--profile aggressive]
 [--load-noise 0.05] [--repeats 2]``. The three controllers are timed in this one process,
 interleaved (``none``, ``oracle``, ``mpc`` per repeat; each day with a freshly built controller,
-so the oracle's planning is counted every time), and the ratios printed per repeat. Target:
-``mpc`` within 3x an oracle day.
+so the oracle's planning is counted every time), by this thread's CPU time (:mod:`_timing`),
+and the ratios printed per repeat. Target: ``mpc`` within 3x an oracle day.
 """
 
 from __future__ import annotations
 
 import argparse
-import time
+
+from _timing import clock
 
 from v2gctl.hubs import parse_hub_buses
 from v2gctl.simulation import DaySimulator, Scenario
@@ -35,9 +36,9 @@ def main() -> None:
         t = {}
         hours = {}
         for name in ("none", "oracle", "mpc"):
-            start = time.perf_counter()
+            start = clock()
             summary = sim.run(sim.make_controller(name), name=name).summary
-            t[name], hours[name] = time.perf_counter() - start, summary["violation_hours"]
+            t[name], hours[name] = clock() - start, summary["violation_hours"]
         ratio = t["mpc"] / t["oracle"]
         print(
             f"repeat {repeat}: {len(scenario.hubs)} hubs, {args.profile}, load noise "

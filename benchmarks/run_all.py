@@ -5,7 +5,9 @@ Run: ``python benchmarks/run_all.py [--output docs/benchmarks.md] [--only NAME .
 a ratio or a target (each benchmark prints its ratio and its target) is collected, and the
 file lists per benchmark the range of each figure over the runs, the machine (CPU, cores,
 load average before and after) and the library versions. No figure in it is typed by hand:
-rerun this script on the machine whose numbers you want.
+rerun this script on the machine whose numbers you want. With ``--only`` into an existing
+file, only the named sections are replaced (each says when and under what load it was
+measured); the others are kept as they were.
 """
 
 from __future__ import annotations
@@ -105,6 +107,23 @@ def merge(runs: list[list[str]]) -> list[str]:
     return merged
 
 
+def _replace_sections(text: str, sections: list[list[str]]) -> str:
+    """``text`` with each of ``sections`` in place of the one under the same heading
+    (appended where there is none)."""
+    lines = [*text.rstrip("\n").split("\n"), ""]
+    for section in sections:
+        head = section[0].split(":", 1)[0] + ":"
+        start = next((i for i, ln in enumerate(lines) if ln.startswith(head)), None)
+        if start is None:
+            lines += section
+            continue
+        end = next(
+            (i for i in range(start + 1, len(lines)) if lines[i].startswith("### ")), len(lines)
+        )
+        lines[start:end] = section
+    return "\n".join(lines).rstrip() + "\n"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=DEFAULT_OUTPUT)
@@ -118,17 +137,33 @@ def main() -> None:
     for name in names:
         what, script_args = BENCHMARKS[name]
         print(f"{name}: python benchmarks/{' '.join(script_args)} x{args.runs}", file=sys.stderr)
+        before = os.getloadavg()
         results = merge([run(script_args) for _ in range(args.runs)])
-        sections += [
-            f"### {name}: {what}",
-            "",
-            f"`python benchmarks/{' '.join(script_args)}`",
-            "",
-            "```",
-            *results,
-            "```",
-            "",
-        ]
+        when = ""
+        if args.only:
+            load = " ".join(f"{x:.2f}" for x in before + os.getloadavg())
+            when = (
+                f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} "
+                f"(`--only`, {args.runs} runs; load average before, after: {load})."
+            )
+        sections.append(
+            [
+                f"### {name}: {what}",
+                "",
+                f"`python benchmarks/{' '.join(script_args)}`",
+                "",
+                *([when, ""] if when else []),
+                "```",
+                *results,
+                "```",
+                "",
+            ]
+        )
+    if args.only and args.output.is_file():
+        text = _replace_sections(args.output.read_text(encoding="utf-8"), sections)
+        args.output.write_text(text, encoding="utf-8")
+        print(f"updated {args.output}", file=sys.stderr)
+        return
     load_after = os.getloadavg()
     header = [
         "# Benchmarks",
@@ -147,7 +182,8 @@ def main() -> None:
         "",
     ]
     args.output.parent.mkdir(parents=True, exist_ok=True)
-    args.output.write_text("\n".join(header + sections).rstrip() + "\n", encoding="utf-8")
+    lines = header + [line for section in sections for line in section]
+    args.output.write_text("\n".join(lines).rstrip() + "\n", encoding="utf-8")
     print(f"wrote {args.output}", file=sys.stderr)
 
 

@@ -284,6 +284,10 @@ class HourLP:
             else:
                 cost[m + 1 : m + 1 + n] = 1.0
             h.changeColsCost(n_cols, np.arange(n_cols, dtype=np.int32), cost)
+            # Cold: after rows are deleted and added, HiGHS's hot start reported a stale
+            # point optimal (tests/test_oracle_solver.py found one at 1.5e-5 pu above the
+            # optimum); the model itself is still built once and updated.
+            h.clearSolver()
             h.run()
             if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
                 return None

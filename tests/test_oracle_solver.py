@@ -1,0 +1,126 @@
+"""The planner's solver layer: the lazy HiGHS LP is the full LP, caches change nothing."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.optimize import linprog
+
+from v2gctl.engine import FeederEngine, HubModel
+from v2gctl.optimal.sensitivity import SensitivityCache, jacobian, solve_at
+from v2gctl.optimal.slp import POLYGON, HourLimits, HourLP
+
+
+@pytest.fixture(scope="module")
+def engine(ieee34_master):
+    eng = FeederEngine(ieee34_master)
+    eng.add_hubs(["890", "844", "860"], HubModel(vminpu=0.9))
+    return eng
+
+
+def _full_lp_violation(jac, v, x, target, cap, lo, hi, s_cap) -> float:
+    """Stage 1 over every row at once (scipy, dense): the least linearised violation."""
+    n_nodes, m = jac.shape
+    n = m // 2
+    # Variables: y (m), s, o (one per node).
+    c = np.concatenate([np.zeros(m), [1.0], np.ones(n_nodes)])
+    rows = [np.concatenate([-jac.mean(axis=0), [-1.0], np.zeros(n_nodes)])]
+    rhs = [v.mean() - target - jac.mean(axis=0) @ x]
+    for i in range(n_nodes):
+        r = np.concatenate([jac[i], [0.0], -np.eye(n_nodes)[i]])
+        rows.append(r)
+        rhs.append(cap[i] - v[i] + jac[i] @ x)
+    angles = np.linspace(0.0, 2.0 * np.pi, POLYGON, endpoint=False)
+    for h in range(n):
+        for a in angles:
+            r = np.zeros(m + 1 + n_nodes)
+            r[h], r[n + h] = np.cos(a), np.sin(a)
+            rows.append(r)
+            rhs.append(s_cap[h] * np.cos(np.pi / POLYGON))
+    bounds = [(float(a), float(b)) for a, b in zip(lo, hi, strict=True)]
+    bounds += [(0.0, None)] * (1 + n_nodes)
+    res = linprog(c, A_ub=np.array(rows), b_ub=np.array(rhs), bounds=bounds, method="highs")
+    assert res.status == 0
+    return float(res.fun)
+
+
+@settings(
+    max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(lam=st.floats(0.3, 3.0), share=st.floats(0.05, 1.0), target=st.floats(0.9, 1.0))
+def test_lazy_lp_reaches_the_full_lps_optimum(engine, lam, share, target):
+    engine.set_load_multiplier(lam)
+    n = 3
+    x = np.array([100.0, 50.0, 0.0, 30.0, -20.0, 0.0])
+    v = solve_at(engine, x)
+    s_cap = np.full(n, 600.0 * share)
+    limits = HourLimits(
+        np.zeros(n), np.full(n, 500.0), np.full(n, 400.0), s_cap=s_cap, eta=0.95, apparent=True
+    )
+    lo, hi = limits.box()
+    jac = jacobian(engine, x, v, lo, hi)
+    cap = np.maximum(1.05, v - 0.01)  # some nodes start above their cap
+    y = HourLP(limits).step(jac, v, x, target, cap, lo, hi)
+    assert y is not None
+    best = _full_lp_violation(jac, v, x, target, cap, lo, hi, s_cap)
+    # y is feasible for every row (polygon included) and as good as the full LP's optimum.
+    assert (np.hypot(y[:n], y[n:]) <= s_cap + 1e-6).all()
+    model = v + jac @ (y - x)
+    got = max(0.0, target - model.mean()) + np.clip(model - cap, 0.0, None).sum()
+    # HiGHS meets each row to its feasibility tolerance (1e-7), so the sum over the nodes
+    # may exceed by that per node: far below the SLP's own tolerance.
+    assert got <= best + 1e-7 * len(v)
+
+
+def test_sensitivity_cache_measures_each_point_once(engine):
+    engine.set_load_multiplier(1.4)
+    x = np.array([200.0, 0.0, 100.0, 0.0, 50.0, 0.0])
+    v = solve_at(engine, x)
+    lo, hi = HourLimits(np.zeros(3), np.full(3, 500.0), np.full(3, 400.0)).box()
+    cache = SensitivityCache()
+    first = cache.jacobian(engine, x, v, lo, hi)
+    assert cache.jacobian(engine, x, v, lo, hi) is first
+    assert (cache.hits, cache.misses) == (1, 1)
+    assert first == pytest.approx(jacobian(engine, x, v, lo, hi), abs=1e-6)
+    engine.set_load_multiplier(1.5)  # another λ is another point
+    cache.jacobian(engine, x, solve_at(engine, x), lo, hi)
+    assert cache.misses == 2
+
+
+def test_one_hub_setpoint_equals_setting_all(engine):
+    engine.set_load_multiplier(1.0)
+    x = np.array([120.0, 80.0, 0.0, 10.0, 0.0, 40.0])
+    solve_at(engine, np.zeros(6))
+    engine.set_hub_setpoint(0, 120.0, 10.0)
+    engine.set_hub_setpoint(1, 80.0, 0.0)
+    engine.set_hub_setpoint(2, 0.0, 40.0)
+    one = engine.solve()
+    assert solve_at(engine, x) == pytest.approx(one, abs=1e-9)
+
+
+def test_fleet_copy_is_independent_and_equal():
+    from v2gctl.simulation import DaySimulator, Scenario
+    from v2gctl.supply import make_supply
+
+    ctx = DaySimulator(Scenario(hubs=("890", "844"))).make_controller("none").context
+    supply = make_supply(ctx.hubs, ctx.fleet, seed=3)
+
+    def hour(s, h, p):
+        s.start_hour(h, 0.6, 1.0)
+        s.commit(s.limit(np.full(2, p), np.zeros(2)), 1.0)
+
+    for h in range(8):
+        hour(supply, h, 150.0)
+    twin = copy.deepcopy(supply)
+    before = supply.summary()
+    for h in range(8, 16):
+        hour(twin, h, 200.0)
+    assert supply.summary() == before  # the original did not move
+    replay = copy.deepcopy(supply)
+    for h in range(8, 16):
+        hour(replay, h, 200.0)
+    assert replay.summary() == twin.summary()

@@ -41,6 +41,7 @@ BENCHMARKS: dict[str, tuple[str, list[str]]] = {
     "process": ("whole processes: simulate sac vs droop, compare", ["bench_process.py"]),
     "csv": ("writing result tables: the row-at-a-time writer vs pandas", ["bench_csv.py"]),
     "oracle": ("a five-hub oracle day vs a none day", ["bench_oracle.py"]),
+    "mpc": ("a five-hub mpc day vs an oracle day (load noise 0.05)", ["bench_mpc.py"]),
     "sweep": ("sweep throughput, 2 workers vs 1", ["bench_sweep.py"]),
     "training": ("SAC training steps/s on the feeder env vs a null env", ["bench_training.py"]),
 }

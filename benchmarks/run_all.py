@@ -4,9 +4,10 @@ Run: ``python benchmarks/run_all.py [--output docs/benchmarks.md] [--only NAME .
 [--runs 3]``. Each benchmark runs ``--runs`` times as its own process; every line that names
 a ratio or a target (each benchmark prints its ratio and its target) is collected, and the
 file lists per benchmark the range of each figure over the runs, the machine (CPU, cores,
-load average before and after) and the library versions. With ``--only`` an existing file
-keeps its other sections, and each rerun section says when it was measured. No figure in it
-is typed by hand: rerun this script on the machine whose numbers you want.
+load average before and after) and the library versions. No figure in it is typed by hand:
+rerun this script on the machine whose numbers you want. With ``--only`` into an existing
+file, only the named sections are replaced (each says when and under what load it was
+measured); the others are kept as they were.
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ BENCHMARKS: dict[str, tuple[str, list[str]]] = {
     "process": ("whole processes: simulate sac vs droop, compare", ["bench_process.py"]),
     "csv": ("writing result tables: the row-at-a-time writer vs pandas", ["bench_csv.py"]),
     "oracle": ("a five-hub oracle day vs a none day", ["bench_oracle.py"]),
+    "mpc": ("a five-hub mpc day vs an oracle day (load noise 0.05)", ["bench_mpc.py"]),
     "sweep": ("sweep throughput, 2 workers vs 1", ["bench_sweep.py"]),
     "training": ("SAC training steps/s on the feeder env vs a null env", ["bench_training.py"]),
     "day-training": (
@@ -60,7 +62,16 @@ def machine() -> list[str]:
                  if ln.startswith("model name")]  # fmt: skip
         cpu = names[0] if names else cpu
     libs = []
-    for dist in ("v2gctl", "opendssdirect.py", "dss-python", "numpy", "pandas", "scipy", "torch"):
+    for dist in (
+        "v2gctl",
+        "opendssdirect.py",
+        "dss-python",
+        "numpy",
+        "pandas",
+        "scipy",
+        "highspy",
+        "torch",
+    ):
         with contextlib.suppress(PackageNotFoundError):
             libs.append(f"{dist} {version(dist)}")
     return [
@@ -102,27 +113,21 @@ def merge(runs: list[list[str]]) -> list[str]:
     return merged
 
 
-def replace_sections(text: str, sections: list[str], note: str) -> str:
-    """``text`` (a written benchmarks file) with each ``### name:`` section in ``sections``
-    replaced, or appended when new; the rerun sections carry ``note`` (when, what load)."""
-
-    def split(lines: list[str]) -> tuple[list[str], dict[str, list[str]]]:
-        head, blocks, name = [], {}, None
-        for line in lines:
-            if line.startswith("### "):
-                name = line[4:].split(":", 1)[0]
-                blocks[name] = []
-            (blocks[name] if name else head).append(line)
-        return head, blocks
-
-    head, old = split([*text.rstrip("\n").split("\n"), ""])
-    _, new = split(sections)
-    for block in new.values():
-        block.insert(2, f"({note})")
-        block.insert(3, "")
-    merged = {**old, **new}
-    body = [line for block in merged.values() for line in block]
-    return "\n".join(head + body).rstrip() + "\n"
+def _replace_sections(text: str, sections: list[list[str]]) -> str:
+    """``text`` with each of ``sections`` in place of the one under the same heading
+    (appended where there is none)."""
+    lines = [*text.rstrip("\n").split("\n"), ""]
+    for section in sections:
+        head = section[0].split(":", 1)[0] + ":"
+        start = next((i for i, ln in enumerate(lines) if ln.startswith(head)), None)
+        if start is None:
+            lines += section
+            continue
+        end = next(
+            (i for i in range(start + 1, len(lines)) if lines[i].startswith("### ")), len(lines)
+        )
+        lines[start:end] = section
+    return "\n".join(lines).rstrip() + "\n"
 
 
 def main() -> None:
@@ -138,24 +143,34 @@ def main() -> None:
     for name in names:
         what, script_args = BENCHMARKS[name]
         print(f"{name}: python benchmarks/{' '.join(script_args)} x{args.runs}", file=sys.stderr)
+        before = os.getloadavg()
         results = merge([run(script_args) for _ in range(args.runs)])
-        sections += [
-            f"### {name}: {what}",
-            "",
-            f"`python benchmarks/{' '.join(script_args)}`",
-            "",
-            "```",
-            *results,
-            "```",
-            "",
-        ]
-    load_after = os.getloadavg()
+        when = ""
+        if args.only:
+            load = " ".join(f"{x:.2f}" for x in before + os.getloadavg())
+            when = (
+                f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} "
+                f"(`--only`, {args.runs} runs; load average before, after: {load})."
+            )
+        sections.append(
+            [
+                f"### {name}: {what}",
+                "",
+                f"`python benchmarks/{' '.join(script_args)}`",
+                "",
+                *([when, ""] if when else []),
+                "```",
+                *results,
+                "```",
+                "",
+            ]
+        )
     if args.only and args.output.is_file():
-        text = args.output.read_text(encoding="utf-8")
-        note = f"rerun alone {started}, load average before {load_before[0]:.2f}"
-        args.output.write_text(replace_sections(text, sections, note), encoding="utf-8")
+        text = _replace_sections(args.output.read_text(encoding="utf-8"), sections)
+        args.output.write_text(text, encoding="utf-8")
         print(f"updated {args.output}", file=sys.stderr)
         return
+    load_after = os.getloadavg()
     header = [
         "# Benchmarks",
         "",
@@ -173,7 +188,8 @@ def main() -> None:
         "",
     ]
     args.output.parent.mkdir(parents=True, exist_ok=True)
-    args.output.write_text("\n".join(header + sections).rstrip() + "\n", encoding="utf-8")
+    lines = header + [line for section in sections for line in section]
+    args.output.write_text("\n".join(lines).rstrip() + "\n", encoding="utf-8")
     print(f"wrote {args.output}", file=sys.stderr)
 
 

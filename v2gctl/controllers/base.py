@@ -34,7 +34,7 @@ iterates ``a <- a + damping * (act(obs(a)) - a)`` until ``max |act(obs(a)) - a| 
 from __future__ import annotations
 
 import abc
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -105,7 +105,44 @@ class FleetView:
     p_charge_avail_kw: np.ndarray
 
     def __post_init__(self) -> None:
-        _freeze(self, "plugged_in", "mean_soc", "p_discharge_avail_kw", "p_charge_avail_kw")
+        _freeze(self, *_FLEET_FIELDS)
+
+    @classmethod
+    def deferred(cls, compute: Callable[[], FleetView]) -> FleetView:
+        """A view whose arrays ``compute()`` gives when one is first read.
+
+        The simulator hands every controller a view each hour, and most (``none``, a local
+        droop) never read it: the fleet's power capability behind it is then computed once
+        for the whole day instead of hour by hour. ``compute`` must give the same view
+        whenever it is called (the fleet keeps the hour's state for it).
+        """
+        return _DeferredFleetView(compute)
+
+
+#: The array fields of :class:`FleetView`.
+_FLEET_FIELDS = ("plugged_in", "mean_soc", "p_discharge_avail_kw", "p_charge_avail_kw")
+
+
+class _DeferredFleetView(FleetView):
+    """:meth:`FleetView.deferred`: the fields are filled in on first access (a field not yet
+    in the instance's ``__dict__`` falls through to ``__getattr__``)."""
+
+    def __init__(self, compute: Callable[[], FleetView] | None = None, /, **fields: object) -> None:
+        if compute is None:  # fields given (``dataclasses.replace``): a plain view
+            FleetView.__init__(self, **fields)  # type: ignore[arg-type]
+        else:  # no fields yet
+            object.__setattr__(self, "_compute", compute)
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        if name not in _FLEET_FIELDS:
+            raise AttributeError(name)
+        view = self._compute()
+        for field_name in _FLEET_FIELDS:
+            object.__setattr__(self, field_name, getattr(view, field_name))
+        return getattr(view, name)
+
+    def __reduce__(self) -> tuple:  # copies and pickles are plain views
+        return (FleetView, tuple(getattr(self, f) for f in _FLEET_FIELDS))
 
 
 @dataclass(frozen=True)

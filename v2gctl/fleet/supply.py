@@ -109,25 +109,53 @@ class FleetSupply:
         self.overnight_kwh = energy.sum(axis=1)
 
     def start_hour(self, hour: int, participation: float, dt_h: float) -> None:
-        """Plug in this hour's EVs and cache their capability for ``dt_h`` hours."""
+        """Plug in this hour's EVs; their capability for ``dt_h`` hours follows when asked."""
         self.active = participation > 0
         n_plugged = availability.plugged_count(participation, self.cfg.evs_per_hub)
         if n_plugged != self._n_plugged:  # else the same EVs as last hour: keep the mask
             self.plugged = availability.plugged_mask(self.ranks, participation)
             self._plugged_in = self.plugged.sum(axis=1)
             self._n_plugged = n_plugged
-        if n_plugged == 0:  # np.where(False, capability, 0.0) is 0.0 whatever the capability
-            cap = np.zeros((2, *self.shape))
-        else:
-            k, stored = self._stored_kwh()
-            cap = self.pack.capability(self.soc, self.soh, k, stored, dt_h)
-            if n_plugged < self.cfg.evs_per_hub:  # np.where(True, x, 0.0) is x
-                cap = np.where(self.plugged, cap, 0.0)
-        self.cap_dis, self.cap_ch = cap[0], cap[1]
-        self._avail = avail = cap.sum(axis=2)
-        self.p_dis_avail, self.p_ch_avail = avail[0], avail[1]
-        self._soc_seen = self.soc  # replaced by commit, never changed in place
+        # The state arrays are replaced by commit, never changed in place: the hour keeps them.
+        self._hour = _Capability(self.soc, self.soh, self.plugged, n_plugged, dt_h)
         self._view: FleetView | None = None  # built when a controller first asks
+
+    def _capability(self, hour: _Capability | None = None) -> _Capability:
+        """This hour's capability (or ``hour``'s), computed on first use: a controller that
+        never looks at the fleet, in an idle hour, leaves it to :meth:`hourly_columns`, which
+        computes every such hour of the day at once."""
+        hour = hour or self._hour
+        if hour.cap is None:
+            if hour.n_plugged == 0:  # np.where(False, capability, 0.0) is 0.0 whatever it is
+                cap = np.zeros((2, *self.shape))
+            else:
+                current = hour.soc is self.soc and hour.soh is self.soh
+                k, stored = self._stored_kwh() if current else self._energy_of(hour.soc, hour.soh)
+                cap = self.pack.capability(hour.soc, hour.soh, k, stored, hour.dt_h)
+                if hour.n_plugged < self.cfg.evs_per_hub:  # np.where(True, x, 0.0) is x
+                    cap = np.where(hour.plugged, cap, 0.0)
+            hour.cap, hour.avail = cap, cap.sum(axis=2)
+        return hour
+
+    @property
+    def cap_dis(self) -> np.ndarray:
+        """Per EV, battery power it can discharge this hour, kW (0 for absent EVs)."""
+        return self._capability().cap[0]
+
+    @property
+    def cap_ch(self) -> np.ndarray:
+        """Per EV, battery power it can absorb this hour, kW (0 for absent EVs)."""
+        return self._capability().cap[1]
+
+    @property
+    def p_dis_avail(self) -> np.ndarray:
+        """Per hub, battery power its plugged-in EVs can discharge this hour, kW."""
+        return self._capability().avail[0]
+
+    @property
+    def p_ch_avail(self) -> np.ndarray:
+        """Per hub, battery power its plugged-in EVs can absorb this hour, kW."""
+        return self._capability().avail[1]
 
     def _stored_kwh(self) -> tuple[np.ndarray, np.ndarray]:
         """(k, stored kWh) of the packs as they are, computed once per SOC/SOH state.
@@ -138,24 +166,37 @@ class FleetSupply:
         if self._energy_for is None or (
             self._energy_for[0] is not self.soc or self._energy_for[1] is not self.soh
         ):
-            k = self.pack.k(self.soh)
-            self._energy = (k, k * self.pack.integral(self.soc))
+            self._energy = self._energy_of(self.soc, self.soh)
             self._energy_for = (self.soc, self.soh)
         return self._energy
 
+    def _energy_of(self, soc: np.ndarray, soh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(k, stored kWh) of packs at ``soc`` and ``soh`` (any shape, elementwise)."""
+        k = self.pack.k(soh)
+        return k, k * self.pack.integral(soc)
+
     def view(self) -> FleetView:
-        """This hour's fleet as controllers see it (copies: they cannot change the state)."""
+        """This hour's fleet as controllers see it (copies: they cannot change the state),
+        computed when a controller first reads it."""
         if self._view is None:
-            seen = self._avail.copy()
-            self._view = FleetView(
-                plugged_in=self._plugged_in.copy(),
-                mean_soc=self._soc_seen.sum(axis=1) / self.cfg.evs_per_hub,
-                p_discharge_avail_kw=seen[0],
-                p_charge_avail_kw=seen[1],
-            )
+            hour, plugged_in = self._hour, self._plugged_in
+
+            def compute() -> FleetView:
+                seen = self._capability(hour).avail.copy()
+                return FleetView(
+                    plugged_in=plugged_in.copy(),
+                    mean_soc=hour.soc.sum(axis=1) / self.cfg.evs_per_hub,
+                    p_discharge_avail_kw=seen[0],
+                    p_charge_avail_kw=seen[1],
+                )
+
+            self._view = FleetView.deferred(compute)
         return self._view
 
     def limit(self, p_req_kw: np.ndarray, q_req_kvar: np.ndarray) -> Dispatch:
+        if is_idle(p_req_kw, q_req_kvar):  # nothing asked: no capability needed
+            p, q = np.asarray(p_req_kw, dtype=float), np.asarray(q_req_kvar, dtype=float)
+            return Dispatch(p.copy(), q.copy(), np.ones(p.shape))
         p, q, rho = allocation.hub_dispatch(
             self.cfg,
             p_req_kw,
@@ -170,8 +211,7 @@ class FleetSupply:
     def commit(self, dispatch: Dispatch, dt_h: float) -> None:
         """Apply a dispatch for ``dt_h`` hours: split it over the EVs, step SOC, age."""
         cfg = self.cfg
-        k, stored = self._stored_kwh()
-        e_drive = self._driving_kwh(dt_h, k, stored)
+        e_drive = self._driving_kwh(dt_h)
         if not is_idle(dispatch.p_kw, dispatch.q_kvar):
             p_hub = allocation.battery_power_kw(cfg, dispatch.p_kw, dispatch.q_kvar)
             p_hub = np.minimum(np.maximum(p_hub, -self.p_ch_avail), self.p_dis_avail)
@@ -185,7 +225,7 @@ class FleetSupply:
             e_v2g, moved = None, e_drive
         soc0 = soc1 = self.soc
         if moved is not None:  # else no energy moved: SOC stays exactly where it is
-            soc1 = self._soc_step(k, stored, moved, v2g=e_v2g is not None)
+            soc1 = self._soc_step(*self._stored_kwh(), moved, v2g=e_v2g is not None)
         self.wear.advance(
             # 0.5 * (s + s) is s exactly: an hour that moves nothing ages at the SOC it holds
             # (the same array hour after hour, which the calendar step caches on).
@@ -200,7 +240,7 @@ class FleetSupply:
         self.soh = self.wear.soh()
         self._log.append(
             _Hour(dispatch, p_hub, e_v2g, e_drive, soc1, self.soh, self.plugged,
-                  self._plugged_in, self.p_dis_avail, self.p_ch_avail)
+                  self._plugged_in, self._hour)
         )  # fmt: skip
 
     def _soc_step(
@@ -243,13 +283,14 @@ class FleetSupply:
         plugged = np.array([h.plugged for h in log])
         n_plugged = np.array([h.plugged_in for h in log])
         out, into, drive = self._hourly_energy()
+        avail = self._hourly_avail()
         return {
             "rho": np.array([h.dispatch.rho for h in log]),
             "ev_plugged": n_plugged,
             "fleet_mean_soc": soc.sum(axis=2) / n_ev,
             "plugged_mean_soc": _masked_mean(soc, plugged, n_plugged),
-            "p_avail_kw": np.array([h.p_dis_avail for h in log]),
-            "p_charge_avail_kw": np.array([h.p_ch_avail for h in log]),
+            "p_avail_kw": avail[:, 0],
+            "p_charge_avail_kw": avail[:, 1],
             "p_sup_kw": np.array([h.dispatch.p_kw for h in log]),
             "q_sup_kvar": np.array([h.dispatch.q_kvar for h in log]),
             "p_battery_kw": np.array([h.p_hub for h in log]),
@@ -259,6 +300,32 @@ class FleetSupply:
             "soh_loss": (soh[:-1] - soh[1:]).sum(axis=2) / n_ev,
             "fleet_mean_soh": soh[1:].sum(axis=2) / n_ev,
         }
+
+    def _hourly_avail(self) -> np.ndarray:
+        """Per hour ``[discharge, charge]`` capability of each hub, shape ``(hours, 2, n_hubs)``.
+
+        The hours nobody asked about are computed together: the formulas are elementwise,
+        and numpy sums each EV row of the stacked arrays as it sums one hour's.
+        """
+        hours = [h.capability for h in self._log]
+        pending = {}  # dt_h -> the hours not yet computed with EVs plugged in
+        for hour in hours:
+            if hour.cap is None:
+                if hour.n_plugged == 0:
+                    self._capability(hour)  # zeros
+                else:
+                    pending.setdefault(hour.dt_h, {})[id(hour)] = hour
+        for dt_h, group in pending.items():
+            todo = list(group.values())
+            soc = np.array([h.soc for h in todo])
+            soh = np.array([h.soh for h in todo])
+            cap = self.pack.capability(soc, soh, *self._energy_of(soc, soh), dt_h)
+            if any(h.n_plugged < self.cfg.evs_per_hub for h in todo):
+                cap = np.where(np.array([h.plugged for h in todo]), cap, 0.0)
+            avail = cap.sum(axis=-1)
+            for i, hour in enumerate(todo):
+                hour.cap, hour.avail = cap[:, i], avail[:, i]
+        return np.array([h.avail for h in hours])
 
     def _hourly_energy(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(V2G out of, V2G into the batteries, driving) per hour and hub, kWh.
@@ -278,10 +345,11 @@ class FleetSupply:
             self._sums_for = len(self._log)
         return self._sums
 
-    def _driving_kwh(self, dt_h: float, k: np.ndarray, stored: np.ndarray) -> np.ndarray | None:
+    def _driving_kwh(self, dt_h: float) -> np.ndarray | None:
         """Energy each absent EV uses on the road this step (``None``: nobody drives)."""
         if not self.active or self.cfg.driving_kw == 0:
             return None
+        k, stored = self._stored_kwh()
         room = np.maximum(stored - k * self._floor_integral, 0.0)
         return np.where(self.plugged, 0.0, np.minimum(self.cfg.driving_kw * dt_h, room))
 
@@ -313,8 +381,29 @@ class _Hour(NamedTuple):
     soh: np.ndarray
     plugged: np.ndarray
     plugged_in: np.ndarray
-    p_dis_avail: np.ndarray
-    p_ch_avail: np.ndarray
+    capability: _Capability
+
+
+class _Capability:
+    """One hour's power capability of the EVs, from the state at the start of the hour
+    (references: the fleet replaces its state arrays, never changes them in place), with
+    ``cap`` (``[discharge, charge]`` per EV, kW) and ``avail`` (its per-hub sums) filled in
+    when first needed (:meth:`FleetSupply._capability`)."""
+
+    __slots__ = ("avail", "cap", "dt_h", "n_plugged", "plugged", "soc", "soh")
+
+    def __init__(
+        self, soc: np.ndarray, soh: np.ndarray, plugged: np.ndarray, n_plugged: int, dt_h: float
+    ) -> None:
+        self.soc, self.soh, self.plugged, self.n_plugged, self.dt_h = (
+            soc,
+            soh,
+            plugged,
+            n_plugged,
+            dt_h,
+        )
+        self.cap: np.ndarray | None = None
+        self.avail: np.ndarray | None = None
 
 
 #: The keys of :meth:`FleetSupply.hourly_columns`, in the order of the results.

@@ -111,3 +111,102 @@ def test_a_day_without_v2g_energy_sums_to_the_stacked_zeros():
     assert out.tobytes() == np.maximum(zero, 0.0).sum(axis=2).tobytes()
     assert into.tobytes() == np.maximum(-zero, 0.0).sum(axis=2).tobytes()
     assert drive.any()  # the absent EVs drove: the shortcut is only for V2G energy
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.integers(1, 6), st.floats(0.0, 1.0), st.integers(0, 2**32 - 1))
+def test_calendar_step_of_the_moved_packs_is_the_recomputed_one(hours, share, seed):
+    """Only the packs whose mean SOC moved get a new calendar step: the others' is the last."""
+    rng = np.random.default_rng(seed)
+    start = rng.uniform(0.0, 0.05, (2, 3, 9)) ** 2
+    cached, fresh = ageing.AgeingState(*start), ageing.AgeingState(*start)
+    soc = rng.uniform(0.1, 0.9, (3, 9))
+    for _ in range(hours):
+        soc = np.where(rng.random(soc.shape) < share, soc - rng.uniform(0, 0.05, soc.shape), soc)
+        cached.advance(soc, None, None, capacity_kwh=60.0, dt_h=1.0, t_c=25.0)
+        fresh._calendar_for = (None, (None, None))  # nothing to reuse: the whole formula
+        fresh.advance(soc, None, None, capacity_kwh=60.0, dt_h=1.0, t_c=25.0)
+        assert cached.u_cal.tobytes() == fresh.u_cal.tobytes()
+
+
+def _fleet_day(look: bool) -> tuple[dict, list]:
+    """A fleet day with V2G in some hours; ``look``: read the capability every hour."""
+    hubs = (Hub("890", 500.0, 400.0), Hub("844", 500.0, 400.0))
+    supply = FleetSupply(load_fleet("default"), hubs, seed=5)
+    seen = []
+    for hour, participation in enumerate([0.0, 0.85, 0.6, 0.45, 0.7, 0.0]):
+        supply.start_hour(hour, participation, 1.0)
+        if look:
+            seen.append(supply.view().p_discharge_avail_kw.tobytes())
+        p = np.array([300.0, -200.0]) if hour in (2, 4) else np.zeros(2)
+        supply.commit(supply.limit(p, np.zeros(2)), 1.0)
+    return supply.hourly_columns(), seen
+
+
+def test_capability_computed_late_is_the_one_computed_each_hour():
+    eager, seen = _fleet_day(look=True)
+    late, _ = _fleet_day(look=False)
+    assert eager.keys() == late.keys()
+    for key in eager:
+        assert np.asarray(eager[key]).tobytes() == np.asarray(late[key]).tobytes(), key
+    assert [eager["p_avail_kw"][h].tobytes() for h in range(6)] == seen
+
+
+def test_a_deferred_fleet_view_is_a_fleet_view():
+    import copy
+    import dataclasses
+    import pickle
+
+    from v2gctl.controllers.base import FleetView
+
+    hubs = (Hub("890", 500.0, 400.0),)
+    supply = FleetSupply(load_fleet("default"), hubs, seed=1)
+    supply.start_hour(7, 0.6, 1.0)
+    view = supply.view()
+    plain = FleetView(
+        supply._plugged_in.copy(),
+        supply.soc.sum(axis=1) / supply.cfg.evs_per_hub,
+        supply.p_dis_avail.copy(),
+        supply.p_ch_avail.copy(),
+    )
+    supply.commit(supply.limit(np.array([400.0]), np.zeros(1)), 1.0)
+    supply.start_hour(8, 0.3, 1.0)  # read after its hour has gone: still that hour's
+    assert isinstance(view, FleetView)
+    for name in ("plugged_in", "mean_soc", "p_discharge_avail_kw", "p_charge_avail_kw"):
+        assert getattr(view, name).tobytes() == getattr(plain, name).tobytes()
+        assert not getattr(view, name).flags.writeable
+    for other in (copy.deepcopy(view), pickle.loads(pickle.dumps(view))):
+        assert type(other) is FleetView and other.mean_soc.tobytes() == plain.mean_soc.tobytes()
+    changed = dataclasses.replace(view, mean_soc=np.array([0.3]))
+    assert changed.mean_soc.tolist() == [0.3]
+    assert changed.plugged_in.tobytes() == plain.plugged_in.tobytes()
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.integers(1, 3),
+    st.lists(
+        st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([-0.0, 1.0])),
+        min_size=6,
+        max_size=6,
+    ),
+)
+def test_the_fast_path_of_checked_action_is_the_full_check(n_hubs, values):
+    """A float array is checked and clipped as any other action would be (nan and inf
+    refused wherever they are, -0.0 kept), into a new array."""
+    from v2gctl.actions import ActionError, checked_action
+
+    action = np.array(values[: 2 * n_hubs]).reshape(n_hubs, 2)
+    try:
+        slow = checked_action(action.tolist(), n_hubs)  # a list takes the full path
+    except ActionError:
+        slow = None
+    if slow is None:
+        try:
+            checked_action(action, n_hubs)
+        except ActionError:
+            return
+        raise AssertionError("the fast path accepted what the full check refuses")
+    fast = checked_action(action, n_hubs)
+    assert fast.tobytes() == slow.tobytes() and fast is not action
+    assert not np.shares_memory(fast, action)

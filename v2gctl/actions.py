@@ -16,6 +16,7 @@ from v2gctl.errors import PluginError
 
 #: The clip bounds as 0-d arrays: cheaper than Python floats in ``np.maximum`` (same bits).
 _MINUS_ONE, _ONE = np.array(-1.0), np.array(1.0)
+_FLOAT = np.dtype(float)
 
 
 class ActionError(PluginError, ValueError):
@@ -29,14 +30,19 @@ def checked_action(action: object, n_hubs: int, *, flat: bool = False) -> np.nda
     ``flat=False`` (controllers) accepts ``(n_hubs, 2)``, and ``(2,)`` for one hub;
     ``flat=True`` (the Gym envs) accepts only their action space's hub-major ``(2*n_hubs,)``.
     """
+    if type(action) is np.ndarray and action.dtype == _FLOAT and action.size == 2 * n_hubs:
+        # The common case, a float array already inside [-1, 1] (an idle or a settled
+        # controller): the clip would return a copy of the same values, -0.0 included; a
+        # Python comparison of a few floats is far cheaper than the checks and the clip (nan
+        # and inf fail it and go on below).
+        inside = all(-1.0 <= x <= 1.0 for x in action.ravel().tolist())  # (min/max skip nan)
+        if inside and _shape_ok(action.shape, n_hubs, flat):
+            return action.reshape(n_hubs, 2).copy()
     try:
         a = np.asarray(action)
     except Exception:  # ragged lists, objects whose __array__ raises
         a = np.empty(0, dtype=object)
-    if flat:
-        ok = a.shape == (2 * n_hubs,)
-    else:
-        ok = a.shape == (n_hubs, 2) or (n_hubs == 1 and a.shape == (2,))
+    ok = _shape_ok(a.shape, n_hubs, flat)
     if a.dtype.kind not in "iuf":
         raise ActionError(
             f"it returned {_shown(action)} (dtype {a.dtype}); {_expected(n_hubs, flat)}"
@@ -48,6 +54,13 @@ def checked_action(action: object, n_hubs: int, *, flat: bool = False) -> np.nda
     if not (math.isfinite(np.vdot(a, a)) or np.isfinite(a).all()):
         raise ActionError(f"it returned a non-finite action {a.tolist()}")
     return np.minimum(np.maximum(a, _MINUS_ONE), _ONE)
+
+
+def _shape_ok(shape: tuple[int, ...], n_hubs: int, flat: bool) -> bool:
+    """Whether ``shape`` is one :func:`checked_action` accepts."""
+    if flat:
+        return shape == (2 * n_hubs,)
+    return shape == (n_hubs, 2) or (n_hubs == 1 and shape == (2,))
 
 
 def _expected(n_hubs: int, flat: bool) -> str:

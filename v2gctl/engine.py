@@ -162,6 +162,7 @@ class FeederEngine:
             # Back to the pool when this engine is collected (not at interpreter exit).
             weakref.finalize(self, _release_context, os.getpid(), self._dss).atexit = False
             self._read_pu = _voltage_reader(self._dss)
+            self._set_lam, self._solve, self._converged = _solution_calls(self._dss)
         else:
             self._command("clear")
         self.compiles += 1
@@ -312,6 +313,18 @@ class FeederEngine:
         self._matrix_lam = self._load_mult
 
     @property
+    def _setpoints(self) -> np.ndarray:
+        """Rows of (kW, kvar) the hubs were last given."""
+        return self._setpoint_array
+
+    @_setpoints.setter
+    def _setpoints(self, value: np.ndarray) -> None:
+        self._setpoint_array = value
+        # The same as [P list, Q list]: what set_hub_setpoints compares a request with.
+        self._setpoint_lists = value.T.tolist()
+        self._any_setpoint = any(value.ravel().tolist())
+
+    @property
     def hub_buses(self) -> tuple[str, ...]:
         return self._hub_buses
 
@@ -324,7 +337,7 @@ class FeederEngine:
         if float(value) != self._load_mult:
             self._last_v = None
         self._load_mult = float(value)
-        self._dss.Solution.LoadMult(self._load_mult)
+        self._set_lam(self._load_mult)
 
     def set_hub_setpoints(self, p_kw: Sequence[float], q_kvar: Sequence[float]) -> None:
         """Active (kW) and reactive (kvar) setpoint of every hub; positive = into the grid."""
@@ -332,7 +345,7 @@ class FeederEngine:
         # lists compare a few hubs several times faster than numpy, with the same == (-0.0 ==
         # 0.0, nan != nan); anything else (a scalar to broadcast, a bad shape) goes on below.
         asked = [np.asarray(p_kw, dtype=float).tolist(), np.asarray(q_kvar, dtype=float).tolist()]
-        if asked == self._setpoints.T.tolist():
+        if asked == self._setpoint_lists:
             return
         new = np.empty_like(self._setpoints)
         new[:, 0], new[:, 1] = p_kw, q_kvar
@@ -354,7 +367,7 @@ class FeederEngine:
     def hub_output(self) -> np.ndarray:
         """What each hub really delivers after the last solve: rows of (kW, kvar) into the grid."""
         out = np.zeros((len(self._hub_buses), 2))
-        if not any(self._setpoints.ravel().tolist()):  # np.any, cheaper for a few hubs
+        if not self._any_setpoint:  # np.any, cheaper for a few hubs
             return out  # idle generators inject exactly nothing
         for i, bus in enumerate(self._hub_buses):
             self._dss.Circuit.SetActiveElement(f"Generator.{self._gen_name(bus)}")
@@ -369,10 +382,10 @@ class FeederEngine:
         if self._restarted:
             self._match_fresh_matrix()
         try:
-            self._dss.Solution.Solve()
+            self._solve()
         except Exception:  # control-loop overflow (#485) is the one failure that raises
             return False
-        return bool(self._dss.Solution.Converged())
+        return self._converged()
 
     def _voltages(self) -> np.ndarray:
         v = self._read_pu()
@@ -433,6 +446,30 @@ class FeederEngine:
             if not self._try_solve() or not self._voltages().size:
                 return False
         return True
+
+
+def _solution_calls(
+    dss: Any,
+) -> tuple[Callable[[float], Any], Callable[[], Any], Callable[[], bool]]:
+    """(set λ, solve, converged?) of the context ``dss``: the engine library's calls with its
+    error check, as opendssdirect's ``Solution.LoadMult``, ``Solve`` and ``Converged`` make
+    them, without their argument handling (a day makes a hundred of each). Falls back to the
+    public calls where the internals differ."""
+    solution = dss.Solution
+    try:
+        lib, check = solution._lib, solution._check_for_error
+        set_lam, solve, converged = (
+            lib.Solution_Set_LoadMult,
+            lib.Solution_Solve,
+            lib.Solution_Get_Converged,
+        )
+    except AttributeError:
+        return solution.LoadMult, solution.Solve, lambda: bool(solution.Converged())
+    return (
+        lambda value: check(set_lam(value)),
+        lambda: check(solve()),
+        lambda: check(converged()) != 0,
+    )
 
 
 def _voltage_reader(dss: Any) -> Callable[[], np.ndarray]:

@@ -118,7 +118,7 @@ class AgeingState:
         self.u_cal, self.u_cyc = u_cal, u_cyc
         self._q_cyc = np.sqrt(u_cyc)
         #: The last calendar step and what it was computed from (see :meth:`advance`).
-        self._calendar_for: tuple = (None, None)
+        self._calendar_for: tuple = (None, (None, None))
 
     @classmethod
     def from_losses(cls, cal_loss: np.ndarray, cyc_loss: np.ndarray) -> AgeingState:
@@ -152,10 +152,7 @@ class AgeingState:
         c = _step_constants(capacity_kwh, dt_h, t_c)
         last_soc, step = self._calendar_for
         if last_soc is not soc_mean or step[0] is not c:
-            # Calendar: alpha**(4/3) * days. alpha = max(CAL_A * V + CAL_B, 0) * arrhenius,
-            # with V linear in SOC: the constants are folded, and x**(4/3) is x * cbrt(x).
-            x = np.maximum(c.cal_slope * soc_mean + c.cal_offset, _ZERO)
-            step = (c, x * np.cbrt(x) * c.cal_scale)
+            step = (c, self._calendar_step(c, soc_mean))
             self._calendar_for = (soc_mean, step)
         self.u_cal = self.u_cal + step[1]
         if throughput_kwh is not None:
@@ -165,6 +162,29 @@ class AgeingState:
             ah = np.asarray(throughput_kwh) * c.ah_per_kwh
             self.u_cyc = self.u_cyc + beta * beta * ah
             self._q_cyc = np.sqrt(self.u_cyc)
+
+    def _calendar_step(self, c: _StepConstants, soc_mean: np.ndarray) -> np.ndarray:
+        """The calendar step at ``soc_mean`` (:func:`_calendar_formula`).
+
+        Its cube root costs more than the rest of the fleet's hour, and most EVs hold their
+        SOC from one hour to the next (those V2G leaves alone): their step is the last one's,
+        so only the packs whose mean SOC moved are recomputed (the formula is elementwise).
+        """
+        last_soc, (last_c, last_step) = self._calendar_for
+        if last_c is c and np.shape(last_soc) == np.shape(soc_mean):
+            moved = np.not_equal(soc_mean, last_soc)  # nan counts as moved
+            if 2 * np.count_nonzero(moved) < moved.size:  # else the whole formula is cheaper
+                step = last_step.copy()
+                step[moved] = _calendar_formula(c, soc_mean[moved])
+                return step
+        return _calendar_formula(c, soc_mean)
+
+
+def _calendar_formula(c: _StepConstants, soc_mean: np.ndarray) -> np.ndarray:
+    """Calendar: ``alpha**(4/3) * days``, ``alpha = max(CAL_A * V + CAL_B, 0) * arrhenius``
+    with V linear in SOC: the constants are folded, and ``x**(4/3)`` is ``x * cbrt(x)``."""
+    x = np.maximum(c.cal_slope * soc_mean + c.cal_offset, _ZERO)
+    return x * np.cbrt(x) * c.cal_scale
 
 
 def _three_quarters(u: np.ndarray) -> np.ndarray:

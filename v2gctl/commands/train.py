@@ -12,7 +12,12 @@ from v2gctl.cli_options import FORMATS, output_help
 
 @click.command()
 @click.option("--phase1", is_flag=True, required=True, help="Phase 1: SAC on the feeder env.")
-@click.option("--hubs", default="890", show_default=True, help="Comma-separated hub buses.")
+@click.option(
+    "--hubs",
+    default="890",
+    show_default=True,
+    help="Comma-separated hub buses, or auto:N (sited for the highest-peak day of --profiles).",
+)
 @click.option("--feeder", default="ieee34", show_default=True, help="Feeder name or master path.")
 @click.option("--steps", type=int, default=20_000, show_default=True, help="Total env steps.")
 @click.option(
@@ -32,7 +37,16 @@ from v2gctl.cli_options import FORMATS, output_help
     "--observation",
     default="paper",
     show_default=True,
-    help="paper, centered, day-fleet or day-forecast.",
+    help="paper, centered, day-fleet, day-forecast or hub-local (with --policy shared).",
+)
+@click.option(
+    "--policy",
+    type=click.Choice(["mlp", "shared"]),
+    default="mlp",
+    show_default=True,
+    help="mlp: the paper's actor over the whole observation; shared: one actor network for "
+    "every hub's local features (--observation hub-local; --net-arch is the per-hub "
+    "network's), so the policy runs on any hub set and feeder.",
 )
 @click.option(
     "--episode",
@@ -149,7 +163,7 @@ def train(
     from pathlib import Path
 
     from v2gctl.errors import ConfigError
-    from v2gctl.hubs import parse_hub_buses
+    from v2gctl.hubs import parse_hub_spec
     from v2gctl.outputs import DEFAULT_ROOT, prepare_output_dir, slug
     from v2gctl.rl.training import TrainConfig, TrainingInterrupted, load_run_config
     from v2gctl.rl.training import train as run_training
@@ -166,7 +180,7 @@ def train(
             arch = tuple(int(n) for n in net_arch.split(","))
         except ValueError:
             raise ConfigError(f"--net-arch {net_arch!r} is not a list of integers") from None
-        kw["hubs"] = parse_hub_buses(hubs)
+        kw["hubs"] = parse_hub_spec(hubs)
         kw["profiles"] = tuple(p.strip() for p in profiles.split(",") if p.strip())
         config = TrainConfig(net_arch=arch, **kw)
         default = DEFAULT_ROOT / "train" / slug("-".join(config.hubs), f"seed{config.seed}")

@@ -1,7 +1,8 @@
 """Phase 2: a trained SAC policy deployed as a controller (``--controller sac``).
 
 The policy is the one shipped in ``policies/`` for the scenario's feeder and hub set (the
-paper's phase 1; ``--option policy=day`` for the one trained on fleet days), or
+paper's phase 1; ``--option policy=day`` for the one trained on fleet days;
+``--option policy=shared`` for the shared-weights one that runs on any feeder and hub set), or
 ``--option policy=PATH`` (a ``.json`` or ``.pt`` written by ``v2gctl train --phase1``). The
 observation is built from the hour's idle solve by the same function as in training, and the
 deterministic action (the actor's mean, squashed) is returned. With EV constraints on, the day
@@ -29,7 +30,7 @@ def find_shipped_policy(feeder: str, hubs: tuple[str, ...], episode: str = "rand
     offered = []
     for meta_path in sorted(folder.glob("*.json")):
         meta = read_metadata(meta_path)
-        if meta.get("episode", "random") != episode:
+        if meta.get("episode", "random") != episode or meta.get("actor") == SHARED:
             continue
         offered.append(f"{Path(meta['feeder_master']).name}:{','.join(meta['hubs'])}")
         if meta["feeder_master"] == Path(feeder).name and tuple(meta["hubs"]) == hubs:
@@ -56,14 +57,34 @@ def _feeder_argument(feeder: str) -> str:
 
 #: ``--option policy=`` names of the shipped policies, by the episodes they were trained on.
 SHIPPED_KINDS = {"paper": "random", "day": "day"}
+#: ``--option policy=shared``: the shipped shared-weights policy, for any feeder and hub set.
+SHARED = "shared"
+
+
+def find_shared_policy() -> Path:
+    """The shipped shared-weights policy (metadata ``actor`` ``shared``)."""
+    from v2gctl.resources import shipped_dir
+    from v2gctl.rl.policy_files import read_metadata
+
+    for meta_path in sorted(shipped_dir("policies").glob("*.json")):
+        if read_metadata(meta_path).get("actor") == "shared":
+            return meta_path
+    raise ConfigError(
+        "no shared-weights SAC policy is shipped (train one: v2gctl train --phase1 --policy "
+        "shared --observation hub-local --output RUN, then --option policy=RUN/policy.json)"
+    )
 
 
 class SACController(Controller):
     """Deterministic SAC actor; option ``policy``: ``paper`` (default; the shipped phase-1
-    policy), ``day`` (the shipped policy trained on fleet days, ``train --episode day``) or a
+    policy), ``day`` (the shipped policy trained on fleet days, ``train --episode day``),
+    ``shared`` (the shipped shared-weights policy: any feeder and hub set) or a
     ``.json``/``.pt`` path."""
 
-    description = "SAC policy (phase 2): shipped for hubs 890 and 890,844,832,830,860"
+    description = (
+        "SAC policy (phase 2): shipped for hubs 890 and 890,844,832,830,860; "
+        "policy=shared for any feeder and hubs"
+    )
 
     def __init__(self, context: ControllerContext, **options: str) -> None:
         super().__init__(context)
@@ -71,7 +92,9 @@ class SACController(Controller):
         from v2gctl.rl.policy_files import check_compatible, load_policy
 
         choice = options.get("policy", "paper")
-        if choice in SHIPPED_KINDS:
+        if choice == SHARED:
+            path = find_shared_policy()
+        elif choice in SHIPPED_KINDS:
             path = find_shipped_policy(context.feeder, context.hub_buses, SHIPPED_KINDS[choice])
         else:
             path = Path(choice).expanduser()
@@ -83,6 +106,7 @@ class SACController(Controller):
             node_names=context.node_names,
             where=str(path),
         )
+        self._p_max = np.array([h.p_max_kw for h in context.hubs])
 
     def act(self, observation: Observation) -> np.ndarray:
         return self.policy.act(
@@ -91,4 +115,6 @@ class SACController(Controller):
             hour=observation.hour,
             fleet=observation.fleet,
             profile=self.context.profile,
+            hub_nodes=self.context.hub_node_indices,
+            p_max_kw=self._p_max,
         )

@@ -134,6 +134,7 @@ class DayFleetEnv(gym.Env):
             fleet=self.sim.supply.view(),
             p_max_kw=self.p_max,
             profile=self.day_profile,
+            hub_nodes=self.sim.hub_nodes,
         )
         lo, hi = OBSERVATION_BOUNDS[self.observation_name]
         return np.clip(obs, lo, hi).astype(np.float32)

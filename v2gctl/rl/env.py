@@ -100,7 +100,9 @@ class VoltageRegulationEnv(gym.Env):
         self.supply: HubSupply = make_supply(self.hubs, fleet)
         n_hubs = len(self.hubs)
         self._zeros = np.zeros(n_hubs)
-        size = self.observation_fn(np.ones(len(self.engine.node_names)), 1.0).size
+        self.hub_nodes = tuple(self.engine.node_indices(h.bus) for h in self.hubs)
+        ones = np.ones(len(self.engine.node_names))
+        size = self.observation_fn(ones, 1.0, p_max_kw=self.p_max, hub_nodes=self.hub_nodes).size
         lo, hi = OBSERVATION_BOUNDS[observation]
         self.observation_space = gym.spaces.Box(lo, hi, shape=(size,), dtype=np.float32)
         #: Per hub (a_P, a_Q), flattened hub-major: [a_P0, a_Q0, a_P1, a_Q1, ...].
@@ -118,6 +120,17 @@ class VoltageRegulationEnv(gym.Env):
         return tuple(h.bus for h in self.hubs)
 
     # -- the MDP ------------------------------------------------------------------------------
+    def _observe(self, voltages_pu: np.ndarray, load_multiplier: float) -> np.ndarray:
+        """The observation function on one idle solve, with the step's context."""
+        return self.observation_fn(
+            voltages_pu,
+            load_multiplier,
+            hour=self._t % 24,
+            fleet=self.supply.view(),
+            p_max_kw=self.p_max,
+            hub_nodes=self.hub_nodes,
+        )
+
     def _idle_observation(self) -> np.ndarray:
         """Draw the next λ, solve with the hubs idle and build the observation."""
         self._lam = float(self.np_random.uniform(*self.lam_range))
@@ -127,7 +140,7 @@ class VoltageRegulationEnv(gym.Env):
         self.engine.set_load_multiplier(self._lam)
         self.engine.set_hub_setpoints(self._zeros, self._zeros)
         self._v_idle = self.engine.solve()
-        obs = self.observation_fn(self._v_idle, self._lam)
+        obs = self._observe(self._v_idle, self._lam)
         # np.clip's result, several times cheaper on a vector this short
         return np.minimum(np.maximum(obs, self.observation_space.low), self.observation_space.high)
 

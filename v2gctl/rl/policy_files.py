@@ -7,7 +7,9 @@ before the ``.safetensors`` copy existed (their loading needs torch). ``NAME.jso
 the policy was trained for (feeder, hubs and ratings, the observation function and its node
 layout, the reward), how (steps, seed, hyperparameters, torch threads, library versions) and
 the command that reproduces it. Loading a policy for a different feeder, hub set or node layout
-fails with a :class:`~v2gctl.errors.ConfigError`."""
+fails with a :class:`~v2gctl.errors.ConfigError`, except for a shared-weights policy (metadata
+``actor`` ``shared``, :mod:`v2gctl.rl.shared_actor`): its actor maps one hub's row of local
+features (``hub_features``) to that hub's action, so it runs on any feeder and hub set."""
 
 from __future__ import annotations
 
@@ -140,6 +142,10 @@ def _check_fields(meta: dict[str, Any], where: Path) -> None:
         raise fail("observation", "one of " + ", ".join(sorted(OBSERVATION_BOUNDS)))
     if not positive_int(meta.get("observation_size")):
         raise fail("observation_size", "a positive integer")
+    if meta.get("actor", "mlp") not in ("mlp", "shared"):
+        raise fail("actor", "mlp or shared")
+    if meta.get("actor") == "shared" and not names(meta.get("hub_features")):
+        raise fail("hub_features", "a list of feature names")
     arch = meta.get("hyperparameters", {})
     arch = arch.get("net_arch") if isinstance(arch, dict) else None
     if not (isinstance(arch, list) and arch and all(positive_int(n) for n in arch)):
@@ -157,7 +163,10 @@ def check_compatible(
     node_names: Sequence[str],
     where: str,
 ) -> None:
-    """Raise a ConfigError unless the policy was trained for this feeder, hub set and layout."""
+    """Raise a ConfigError unless the policy was trained for this feeder, hub set and layout
+    (a shared-weights policy fits every one)."""
+    if meta.get("actor") == "shared":
+        return
     trained_master = Path(meta["feeder_master"]).name
     if trained_master != Path(feeder).name:
         raise ConfigError(
@@ -182,6 +191,11 @@ class LoadedPolicy:
     actor: NumpyActor
     path: Path
 
+    @property
+    def shared(self) -> bool:
+        """One actor network for every hub's row of local features (any hub set)."""
+        return self.metadata.get("actor") == "shared"
+
     def act(
         self,
         voltages_pu: np.ndarray,
@@ -190,13 +204,23 @@ class LoadedPolicy:
         hour: int = 0,
         fleet: Any = None,
         profile: Any = None,
+        hub_nodes: Any = None,
+        p_max_kw: np.ndarray | None = None,
     ) -> np.ndarray:
         """Deterministic action (n_hubs, 2) for one idle-solve voltage vector (and, for the
         ``day-fleet`` observation, the hour and the fleet view; ``day-forecast``: the day's
-        profile too, the forecast)."""
+        profile too, the forecast; ``hub-local``: the hubs' nodes and ratings)."""
         obs = self.observation(
-            voltages_pu, load_multiplier, hour=hour, fleet=fleet, profile=profile
+            voltages_pu,
+            load_multiplier,
+            hour=hour,
+            fleet=fleet,
+            profile=profile,
+            hub_nodes=hub_nodes,
+            p_max_kw=p_max_kw,
         )
+        if self.shared:  # one row per hub through the same network
+            obs = obs.reshape(-1, len(self.metadata["hub_features"]))
         return np.clip(self.actor(obs), -1.0, 1.0).reshape(-1, 2)
 
     def observation(
@@ -207,13 +231,26 @@ class LoadedPolicy:
         hour: int = 0,
         fleet: Any = None,
         profile: Any = None,
+        hub_nodes: Any = None,
+        p_max_kw: np.ndarray | None = None,
     ) -> np.ndarray:
-        """The actor's float32 input, built and clipped exactly as in training."""
+        """The actor's float32 input, built and clipped exactly as in training (a shared
+        policy's: the scenario's hubs' rows, flattened; the others': the trained hubs')."""
         fn = get_observation(self.metadata["observation"])
         lo, hi = OBSERVATION_BOUNDS[self.metadata["observation"]]
-        p_max = np.full(len(self.metadata["hubs"]), float(self.metadata.get("p_max_kw", 500.0)))
+        rating = float(self.metadata.get("p_max_kw", 500.0))
+        if not self.shared:
+            p_max_kw = np.full(len(self.metadata["hubs"]), rating)
+        elif p_max_kw is None and hub_nodes is not None:
+            p_max_kw = np.full(len(hub_nodes), rating)
         raw = fn(
-            voltages_pu, load_multiplier, hour=hour, fleet=fleet, p_max_kw=p_max, profile=profile
+            voltages_pu,
+            load_multiplier,
+            hour=hour,
+            fleet=fleet,
+            p_max_kw=p_max_kw,
+            profile=profile,
+            hub_nodes=hub_nodes,
         )
         return np.clip(raw, lo, hi).astype(np.float32)
 
@@ -224,11 +261,12 @@ def load_policy(path: str | Path) -> LoadedPolicy:
     ``.safetensors`` weights."""
     meta = read_metadata(path)
     weights = _weights_file(Path(path).expanduser())
+    shared = meta.get("actor") == "shared"  # its network sees one hub's row, acts for one hub
     actor = NumpyActor(
         read_weights(weights),
         meta["hyperparameters"]["net_arch"],
-        int(meta["observation_size"]),
-        2 * len(meta["hubs"]),
+        len(meta["hub_features"]) if shared else int(meta["observation_size"]),
+        2 if shared else 2 * len(meta["hubs"]),
         where=weights,
     )
     return LoadedPolicy(meta, actor, weights.resolve())

@@ -30,9 +30,15 @@ from v2gctl.errors import ConfigError
 from v2gctl.hubs import DEFAULT_P_MAX_KW, DEFAULT_Q_MAX_KVAR
 from v2gctl.outputs import atomic_write_bytes, atomic_write_text, write_json
 from v2gctl.rl.env import PAPER_EPISODE_LENGTH, PAPER_LOAD_RANGE
+from v2gctl.rl.observations import HUB_FEATURES
 
 #: Episode kinds of :class:`TrainConfig` (``random``: the paper's; ``day``: fleet days).
 EPISODES = ("random", "day")
+#: Actor kinds: ``mlp`` (the paper's, over the whole observation) or ``shared`` (one network
+#: for every hub's row of local features, :mod:`v2gctl.rl.shared_actor`).
+POLICIES = ("mlp", "shared")
+#: ``shared``: the critics' hidden layers (the paper's); they see all training hubs at once.
+SHARED_CRITIC_ARCH = (256, 256)
 
 
 @dataclass(frozen=True)
@@ -70,6 +76,9 @@ class TrainConfig:
     #: demonstrations too).
     profiles: tuple[str, ...] = ("mild", "aggressive")
     day_variation: float = 0.0
+    #: ``shared``: the per-hub shared actor (needs ``observation`` ``hub-local``; ``net_arch``
+    #: is then the per-hub actor's, the critics keep 2x256).
+    policy: str = "mlp"
     #: SAC (paper): actor and critics 2x256 ReLU, lr 3e-4, batch 256, gamma 0.99, buffer 1e6.
     learning_rate: float = 3e-4
     batch_size: int = 256
@@ -102,6 +111,11 @@ class TrainConfig:
             "torch_threads": (1 <= self.torch_threads <= 64, "1 .. 64"),
             "checkpoint_every": (self.checkpoint_every >= 1, ">= 1"),
             "episode": (self.episode in EPISODES, " or ".join(EPISODES)),
+            "policy": (self.policy in POLICIES, " or ".join(POLICIES)),
+            "observation": (
+                (self.policy == "shared") == (self.observation == "hub-local"),
+                "hub-local with --policy shared, and only with it",
+            ),
             "learning_rate": (0 < self.learning_rate < 1, "in (0, 1)"),
             "gamma": (0.0 <= self.gamma <= 1.0, "in [0, 1]"),
             "tau": (0.0 < self.tau <= 1.0, "in (0, 1]"),
@@ -236,6 +250,7 @@ def hyperparameters(config: TrainConfig) -> dict[str, Any]:
         "gradient_steps": config.gradient_steps,
         "ent_coef": "auto",
         "torch_threads": config.torch_threads,
+        **({"critic_net_arch": list(SHARED_CRITIC_ARCH)} if config.policy == "shared" else {}),
     }
 
 
@@ -330,6 +345,33 @@ class TrainingInterrupted(KeyboardInterrupt):
         self.run, self.checkpoint, self.steps = run, checkpoint, steps
 
 
+def site_training_hubs(config: TrainConfig) -> tuple[TrainConfig, Any]:
+    """``config`` with its ``auto:N`` hubs sited as ``simulate`` sites them for the day of
+    ``profiles`` with the highest peak (:mod:`v2gctl.siting`), and the siting (``None`` for
+    listed hubs)."""
+    import dataclasses
+
+    from v2gctl.simulation import Scenario, day_profile, site_scenario_hubs
+    from v2gctl.siting import auto_hub_count
+
+    if auto_hub_count(config.hubs) is None:
+        return config, None
+    days = [
+        Scenario(
+            feeder=config.feeder,
+            profile=name,
+            hubs=config.hubs,
+            p_max_kw=config.p_max_kw,
+            q_max_kvar=config.q_max_kvar,
+            hub_vminpu=config.hub_vminpu,
+        )
+        for name in config.profiles
+    ]
+    peak = max(days, key=lambda day: max(day_profile(day).load_multiplier))
+    sited, siting = site_scenario_hubs(peak)
+    return dataclasses.replace(config, hubs=sited.hubs), siting
+
+
 def _make_vec_env(config: TrainConfig, run: Path, append: bool) -> Any:
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -382,15 +424,23 @@ def train(
     log = run / "command.txt"
     earlier = log.read_text(encoding="utf-8") if resume and log.is_file() else ""
     atomic_write_text(log, f"{earlier}typed:     {typed}\ncanonical: {config.command()}\n")
-    env = _make_vec_env(config, run, append=resume)
+    # The env's hubs: auto:N sited once here; config (and its command) keeps auto:N.
+    sited, siting = site_training_hubs(config)
+    env = _make_vec_env(sited, run, append=resume)
     if resume:
         checkpoint, buffer = _latest_checkpoint(run)
         model = SAC.load(checkpoint, env=env, device="cpu")
         if buffer is not None:
             model.load_replay_buffer(buffer)
     else:
+        if config.policy == "shared":
+            from v2gctl.rl.shared_actor import SharedSACPolicy, policy_kwargs
+
+            policy_class, kwargs = SharedSACPolicy, policy_kwargs(config.net_arch, SHARED_CRITIC_ARCH)
+        else:
+            policy_class, kwargs = "MlpPolicy", {"net_arch": list(config.net_arch)}
         model = SAC(
-            "MlpPolicy",
+            policy_class,
             env,
             learning_rate=config.learning_rate,
             buffer_size=config.effective_buffer_size,
@@ -400,14 +450,14 @@ def train(
             gamma=config.gamma,
             train_freq=config.train_freq,
             gradient_steps=config.gradient_steps,
-            policy_kwargs={"net_arch": list(config.net_arch)},
+            policy_kwargs=kwargs,
             seed=config.seed,
             device="cpu",
             verbose=0,
         )
         if config.demonstrations:
             begun = time.perf_counter()
-            warm = warm_start(model, config, demo_cache or DEMO_CACHE)
+            warm = warm_start(model, sited, demo_cache or DEMO_CACHE)
             warm["warm_start_wall_s"] = round(time.perf_counter() - begun, 1)
             write_json(run / "warm_start.json", warm)
     remaining = config.steps - model.num_timesteps
@@ -429,14 +479,20 @@ def train(
     metadata = {
         "feeder": config.feeder,
         "feeder_master": str(probe.feeder_path.name),
-        "hubs": list(config.hubs),
+        "hubs": list(sited.hubs),
+        **({"hub_siting": siting.describe()} if siting is not None else {}),
         "p_max_kw": config.p_max_kw,
         "q_max_kvar": config.q_max_kvar,
         "hub_vminpu": config.hub_vminpu,
         "observation": config.observation,
         "observation_size": int(probe.observation_space.shape[0]),
         "node_names": list(probe.node_names),
-        "action_layout": [f"{c}@{b}" for b in config.hubs for c in ("a_p", "a_q")],
+        "action_layout": [f"{c}@{b}" for b in sited.hubs for c in ("a_p", "a_q")],
+        **(
+            {"actor": "shared", "hub_features": list(HUB_FEATURES)}
+            if config.policy == "shared"
+            else {}
+        ),
         "reward": config.reward,
         "episode": config.episode,
         **(

@@ -24,6 +24,7 @@ from stable_baselines3.sac.policies import LOG_STD_MAX, LOG_STD_MIN, Actor, SACP
 
 from v2gctl.rl.observations import HUB_FEATURES
 
+
 class SharedActor(Actor):
     """SB3's SAC actor with one MLP applied to each hub's row of ``hub_features`` inputs."""
 

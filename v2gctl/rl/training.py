@@ -436,7 +436,10 @@ def train(
         if config.policy == "shared":
             from v2gctl.rl.shared_actor import SharedSACPolicy, policy_kwargs
 
-            policy_class, kwargs = SharedSACPolicy, policy_kwargs(config.net_arch, SHARED_CRITIC_ARCH)
+            policy_class, kwargs = (
+                SharedSACPolicy,
+                policy_kwargs(config.net_arch, SHARED_CRITIC_ARCH),
+            )
         else:
             policy_class, kwargs = "MlpPolicy", {"net_arch": list(config.net_arch)}
         model = SAC(

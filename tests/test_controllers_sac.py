@@ -68,7 +68,9 @@ def test_policies_are_shipped_for_the_paper_hub_sets():
 @pytest.mark.parametrize("meta_path", SHIPPED, ids=lambda p: p.stem)
 def test_shipped_policy_metadata_says_how_to_reproduce_it(meta_path):
     meta = read_metadata(meta_path)
-    assert meta["command"].startswith("v2gctl train --phase1 --hubs " + ",".join(meta["hubs"]))
+    sited = "hub_siting" in meta  # --hubs auto:N, the buses it chose in "hubs"
+    hubs = f"auto:{len(meta['hubs'])}" if sited else ",".join(meta["hubs"])
+    assert meta["command"].startswith(f"v2gctl train --phase1 --hubs {hubs} ")
     assert f"--seed {meta['seed']}" in meta["command"]
     assert f"--steps {meta['steps']}" in meta["command"]
     assert meta_path.with_suffix(".pt").stat().st_size < 1_000_000

@@ -17,6 +17,8 @@ from v2gctl.rl.policy_files import load_policy, read_metadata
 from v2gctl.simulation import DaySimulator, Scenario
 
 SHIPPED = sorted(shipped_dir("policies").glob("*.json"))
+#: The paper-MDP and day policies (the shared one's days: tests/test_rl_shared_policy.py).
+WHOLE_FEEDER = [p for p in SHIPPED if read_metadata(p).get("actor") != "shared"]
 
 
 def _torch_actor(meta_path):
@@ -48,7 +50,7 @@ def test_safetensors_hold_the_pt_weights_bit_for_bit(meta_path):
     assert read_metadata(meta_path)["actor_weights"] == meta_path.with_suffix(".safetensors").name
 
 
-@pytest.mark.parametrize("meta_path", SHIPPED, ids=lambda p: p.stem)
+@pytest.mark.parametrize("meta_path", WHOLE_FEEDER, ids=lambda p: p.stem)
 def test_numpy_actor_acts_as_the_torch_actor_on_the_shipped_days(meta_path):
     """Every observation a shipped policy sees in the paper's days: actions within 1e-6."""
     import torch
@@ -110,6 +112,16 @@ HEAVY = ("torch", "stable_baselines3")
     [
         ["simulate", "--controller", "sac", "--no-ev-constraints"],
         ["compare", "--controllers", "none,sac"],
+        [
+            "simulate",
+            "--controller",
+            "sac",
+            "--option",
+            "policy=shared",
+            "--hubs",
+            "890,844,832,830,860",
+            "--no-ev-constraints",
+        ],
         [
             "sweep",
             "--controllers",

@@ -1,8 +1,9 @@
 """Regenerate ``docs/feeders.md``: the controllers on the IEEE 123- and 8500-node feeders.
 
 Run ``python -m v2gctl.feeders_doc`` (``--output PATH`` to write elsewhere, ``--feeders
-ieee123`` for one). For each feeder it sites its hubs with ``auto:N`` (:mod:`v2gctl.siting`),
-runs every controller of :data:`STUDIES` with and without EV constraints on both shipped days
+ieee123`` for one). For each feeder it sites its hubs with ``auto:N`` (:mod:`v2gctl.siting`;
+IEEE 34 keeps the paper's five hubs), runs every controller of :data:`STUDIES` and the shared
+SAC policy with and without EV constraints on both shipped days
 (scaled where the feeder's nominal load asks for it), taps held as in the paper, and writes the
 day's figures over all nodes and over the primary nodes alone. Minutes on two cores (the
 8500-node days dominate); the output holds no timings, so it changes only with a number.
@@ -19,22 +20,31 @@ import numpy as np
 
 from v2gctl.comparison import ComparisonRow, run_comparison
 from v2gctl.metrics import day_summary, metric_node_indices
-from v2gctl.simulation import Scenario, site_scenario_hubs
+from v2gctl.simulation import Scenario, day_profile, site_scenario_hubs
 
 DEFAULT_OUTPUT = Path("docs/feeders.md")
 COMMAND = "python -m v2gctl.feeders_doc"
 PROFILES = ("mild", "aggressive")
 
 
+#: A row run with controller options, beside the comparison's: (label, controller, options).
+OptionRow = tuple[str, str, tuple[tuple[str, str], ...]]
+#: The shared-weights SAC policy (trained on IEEE 123, auto:8, no EV): zero-shot elsewhere.
+SHARED_POLICY: OptionRow = ("sac policy=shared", "sac", (("policy", "shared"),))
+
+
 @dataclass(frozen=True)
 class FeederStudy:
-    """One feeder's rows: hub count, load scale, controllers, and why any is left out."""
+    """One feeder's rows: hubs (N of ``auto:N``, or the buses), load scale, controllers, rows
+    run with options, and why any is left out."""
 
     feeder: str
-    hubs: int
+    hubs: int | tuple[str, ...]
     load_scale: float
     controllers: tuple[str, ...]
     left_out: str = ""
+    option_rows: tuple[OptionRow, ...] = (SHARED_POLICY,)
+    title: str = ""
 
 
 STUDIES = {
@@ -48,6 +58,13 @@ STUDIES = {
         "per hub, is far slower here than the other rows together; run it with "
         "`v2gctl compare --feeder ieee8500 --load-scale 0.4 --hubs auto:20 --controllers oracle`",
     ),
+    "ieee34": FeederStudy(
+        "ieee34",
+        ("890", "844", "832", "830", "860"),
+        1.0,
+        ("none", "droop", "droop-coord", "oracle", "sac"),
+        title="ieee34 (zero-shot: the shared policy on the paper's five hubs)",
+    ),
 }
 
 
@@ -58,15 +75,15 @@ def _figures(summary: dict) -> str:
     )
 
 
-def _row(row: ComparisonRow, primary: np.ndarray) -> str:
+def _row(label: str, row: ComparisonRow, primary: np.ndarray) -> str:
     if not row.ok:
-        return f"| {row.label} | failed: {row.error} | | | |"
+        return f"| {label} | failed: {row.error} | | | |"
     assert row.result is not None
     v, names = row.result.voltage_matrix, row.result.node_names
     on_primary = day_summary(v[:, primary], [names[i] for i in primary])
     s = row.summary
     return (
-        f"| {row.label} | {_figures(s)} | {_figures(on_primary)} | "
+        f"| {label} | {_figures(s)} | {_figures(on_primary)} | "
         f"{on_primary['node_min_pu']:.3f} ({on_primary['worst_bus']}) | "
         f"{s['energy_discharged_kwh']:.0f} |"
     )
@@ -80,33 +97,49 @@ def study_section(study: FeederStudy) -> list[str]:
     engine = FeederEngine(resolve_feeder(study.feeder))
     kv = engine.node_base_kv_ll()
     primary = metric_node_indices("primary", kv)
-    lines = [f"## {study.feeder}", ""]
+    lines = [f"## {study.title or study.feeder}", ""]
+    sited = isinstance(study.hubs, int)
     for profile in PROFILES:
         base = Scenario(
             feeder=study.feeder,
             profile=profile,
-            hubs=(f"auto:{study.hubs}",),
+            hubs=(f"auto:{study.hubs}",) if sited else study.hubs,
             load_scale=study.load_scale,
         )
         scenario, siting = site_scenario_hubs(base)
-        assert siting is not None
         comparison = run_comparison(scenario, list(study.controllers))
-        peak = siting.peak_load_multiplier
+        rows = [(r.label, r) for r in comparison.rows]
+        for label, controller, options in study.option_rows:
+            extra = run_comparison(scenario, [controller], options={controller: dict(options)})
+            rows += [(f"{label} ({_ev(r.ev_constraints)})", r) for r in extra.rows]
+        rows.sort(key=lambda pair: pair[1].ev_constraints)  # stable: no-EV rows first
+        peak = max(day_profile(scenario).load_multiplier)
+        if siting is not None:
+            hubs = (
+                f"Hubs `auto:{study.hubs}`: {', '.join(siting.buses)} (of {siting.candidates} "
+                "three-phase primary buses; minimum electrical distance "
+                f"{siting.min_distance:g})."
+            )
+        else:
+            hubs = f"Hubs {', '.join(scenario.hubs)}."
         lines += [
             f"### {profile} day × {study.load_scale:g} (peak λ {peak:g})",
             "",
-            f"Hubs `auto:{study.hubs}`: {', '.join(siting.buses)} (of {siting.candidates} "
-            f"three-phase primary buses; minimum electrical distance {siting.min_distance:g}).",
+            hubs,
             "",
             f"| run | all {len(kv)} nodes: mean · min · max · h | primary {len(primary)} nodes: "
             "mean · min · max · h | primary node min (bus) | V2G discharged kWh |",
             "|---|---|---|---|---|",
-            *(_row(r, primary) for r in comparison.rows),
+            *(_row(label, r, primary) for label, r in rows),
             "",
         ]
     if study.left_out:
         lines += [f"Left out: {study.left_out}.", ""]
     return lines
+
+
+def _ev(ev_constraints: bool) -> str:
+    return "EV-constr." if ev_constraints else "no EV"
 
 
 def render(feeders: list[str]) -> str:
@@ -122,8 +155,11 @@ def render(feeders: list[str]) -> str:
         "nodes (`--metric-nodes all`, the default) and over the primary nodes "
         "(`--metric-nodes primary`, base >= 1 kV). The IEEE 8500 day is scaled by 0.4: its "
         "nominal load is 10x IEEE 34's, and at the unscaled peaks (λ 1.5 and 3.0) the feeder "
-        "collapses (see `feeders/ieee8500/README.md`). The shared-weights policy and `mpc` "
-        "rows of issue 16 are not here yet (neither exists).",
+        "collapses (see `feeders/ieee8500/README.md`). `sac policy=shared` is one "
+        "shared-weights SAC policy (`policies/shared-ieee123-auto8.json`, docs/shared-policy.md) "
+        "trained on IEEE 123 with the aggressive day's `auto:8` hubs and no EV: every other "
+        "row of it (the mild day's hubs, EV constraints, IEEE 8500 and IEEE 34) is zero-shot. "
+        "The `mpc` rows of issue 16 are not here yet.",
         "",
     ]
     for name in feeders:

@@ -67,7 +67,9 @@ def test_actions_follow_the_hubs_when_they_are_listed_in_another_order():
     hubs = [np.array([i, i + 1, i + 2]) for i in (0, 10, 20, 30, 40)]
     a = policy.act(v, 2.0, hour=15, hub_nodes=hubs)
     b = policy.act(v, 2.0, hour=15, hub_nodes=hubs[::-1])
-    assert a.shape == (5, 2) and np.array_equal(a[::-1], b)
+    # equal to rounding: a row's place in the matrix product may change its last bit
+    assert a.shape == (5, 2) and np.allclose(a[::-1], b, rtol=0, atol=1e-12)
+    assert np.ptp(a[:, 0]) > 1e-3  # the hubs' rows differ, so the order is really tested
 
 
 @pytest.mark.parametrize(

@@ -200,8 +200,8 @@ def render(feeders: list[str]) -> str:
         "nominal load is 10x IEEE 34's, and at the unscaled peaks (λ 1.5 and 3.0) the feeder "
         "collapses (see `feeders/ieee8500/README.md`). `sac policy=shared` is one shared-weights "
         "SAC policy (`policies/shared-ieee123-auto8.json`, docs/shared-policy.md) trained on IEEE"
-        " 123 with the aggressive day's `auto:8` hubs and no EV: every other row of it (the mild "
-        "day's hubs, EV constraints, IEEE 8500 and IEEE 34) is zero-shot.",
+        " 123 without EV on eight buses of an earlier siting (its metadata's `hubs`): every row "
+        "of it here is on hubs it was not trained on.",
         "",
     ]
     for name in feeders:

@@ -20,6 +20,7 @@ the band). The plan may charge the EVs in hours that are in the band without hel
 
 from __future__ import annotations
 
+import copy
 from typing import Any, ClassVar
 
 import numpy as np
@@ -86,6 +87,8 @@ class MPC(Controller):
         self._fleet_cfg: Any = None
         #: Plans made since the last reset (one per hour acted in).
         self.plans = 0
+        #: (hour, participation, stand-in fleet, setpoints) of the last hour acted in.
+        self._last: tuple[int, float, Any, np.ndarray] | None = None
 
     def reset(self, seed: int | None = None) -> None:
         """A new day: nothing carries over but what the planner learnt about the feeder.
@@ -93,6 +96,7 @@ class MPC(Controller):
         The seed is not read: the fleet it draws is only known through observations.
         """
         self.plans = 0
+        self._last = None
 
     def act(self, observation: Observation) -> np.ndarray:
         x = self.plan_hour(observation)
@@ -113,12 +117,26 @@ class MPC(Controller):
             day = type(day)(day.name, day.load_multiplier, day.participation, only, day.source)
             planner.restart(day, planner.make_supply, hour)
         else:
-            cfg, hubs = self._fleet_cfg, self.context.hubs
+            cfg = self._fleet_cfg
             share = observed_participation(fleet, cfg.evs_per_hub)
             day = forecast_day(forecast, hour, observation.load_multiplier, share)
-            planner.restart(day, lambda: observed_supply(cfg, hubs, fleet), hour)
+            stand_in = observed_supply(cfg, self.context.hubs, fleet, self._expected(hour))
+            planner.restart(day, lambda: copy.deepcopy(stand_in), hour)
         self.plans += 1
-        return planner.plan().x[hour]
+        x = planner.plan().x[hour]
+        if fleet is not None and self._fleet_cfg is not None:
+            self._last = (hour, share, stand_in, x)
+        return x
+
+    def _expected(self, hour: int) -> Any:
+        """The stand-in fleet of the hour before moved on by what was applied in it (what
+        this controller expects the fleet to be now); ``None`` when it did not act then."""
+        from v2gctl.optimal.forecast import advanced
+
+        if self._last is None or self._last[0] != hour - 1:
+            return None
+        last_hour, share, stand_in, x = self._last
+        return advanced(stand_in, last_hour, share, x)
 
     def _get_planner(self) -> Any:
         if self._planner is None:

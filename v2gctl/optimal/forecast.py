@@ -4,19 +4,23 @@ A receding-horizon controller may not read the fleet's seed or the true future. 
 
 * the forecast (the scenario's nominal profile) for the hours ahead, and the present hour's
   λ and plugged-in count as measured (:func:`forecast_day`);
-* the fleet file (the EV model, public) and each hub's observed :class:`FleetView`, from
-  which :func:`observed_supply` builds a stand-in fleet of two groups per hub, at the file's
-  mean initial SOH: the plugged-in EVs all at the SOC that gives the observed discharge
-  capability (when that says more than the mean SOC: an EV at the power limit shows only a
-  floor), the absent ones at the SOC that keeps the observed mean (as far as an EV can be
-  empty). Whom the seed sends
-  driving is unknown, so within a group the EVs are alike and only counts matter. Its energy
-  and power then follow the same pack, allocation and driving model the simulator uses
-  (:class:`~v2gctl.fleet.FleetSupply`), so the planner of :mod:`~v2gctl.optimal.plan` runs
-  on it unchanged.
+* the fleet file (the EV model, public), each hub's observed :class:`FleetView` and what it
+  did itself, from which :func:`observed_supply` builds a stand-in fleet: a state observer
+  on the public model. Before anything is known the EVs' SOCs are the file's initial range
+  spread evenly over the stay ranks (:func:`prior_soc`); after that the stand-in is the last
+  hour's, moved on by the setpoints the controller applied (:func:`advanced`). Either way two
+  per-hub shifts then make it show what is observed: the plugged-in EVs' SOC moves until their
+  discharge capability is the observed one, the absent ones' until the hub's mean SOC is.
+  Whom the seed sends driving is unknown, so the stand-in keeps a spread of SOCs (the fleet's
+  energy is not its mean SOC's: an EV cannot go below ``soc_min``, and a full one shows only
+  its power limit) rather than one SOC per group. Its energy and power then follow the same
+  pack, allocation and driving model the simulator uses (:class:`~v2gctl.fleet.FleetSupply`),
+  so the planner of :mod:`~v2gctl.optimal.plan` runs on it unchanged.
 """
 
 from __future__ import annotations
+
+import copy
 
 import numpy as np
 
@@ -54,49 +58,117 @@ def observed_participation(view: FleetView, evs_per_hub: int) -> float:
     return float(np.mean(view.plugged_in)) / evs_per_hub
 
 
-def observed_supply(cfg: FleetConfig, hubs: tuple[Hub, ...], view: FleetView) -> FleetSupply:
-    """A stand-in fleet at the start of the observed hour (module docstring)."""
+def observed_supply(
+    cfg: FleetConfig, hubs: tuple[Hub, ...], view: FleetView, state: FleetSupply | None = None
+) -> FleetSupply:
+    """A stand-in fleet at the start of the observed hour (module docstring).
+
+    ``state``: the stand-in of the hour before, moved on to this hour (:func:`advanced`);
+    ``None``: start from the fleet file's prior.
+    """
     supply = FleetSupply(cfg, hubs, seed=0)  # any draw: the state is replaced below
-    shape = supply.shape
-    soh = 0.5 * (cfg.soh_initial_min + cfg.soh_initial_max)
-    lost = np.full(shape, 1.0 - soh)
-    soc = _group_soc(supply, view, soh)
-    wear = AgeingState.from_losses(cfg.calendar_share * lost, (1.0 - cfg.calendar_share) * lost)
-    # The plugged-in group holds the lowest ranks: it stays longest as participation falls.
-    ranks = np.tile(np.arange(shape[1]), (shape[0], 1))
-    # Same as reset() after a draw: the stand-in's state, then a fresh day from it.
+    if state is None:
+        shape = supply.shape
+        soh = 0.5 * (cfg.soh_initial_min + cfg.soh_initial_max)
+        lost = np.full(shape, 1.0 - soh)
+        soc = prior_soc(cfg, shape)
+        wear = AgeingState.from_losses(
+            cfg.calendar_share * lost, (1.0 - cfg.calendar_share) * lost
+        )
+        # The stand-in's ranks are its own: the prior spreads the SOCs over them.
+        ranks = np.tile(np.arange(shape[1]), (shape[0], 1))
+    else:
+        soc, ranks = state.soc, state.ranks
+        wear = AgeingState(state.wear.u_cal, state.wear.u_cyc)
+    _place(supply, soc, ranks, wear)
+    supply.start_hour(0, observed_participation(view, cfg.evs_per_hub), 1.0)
+    _place(supply, _shown_soc(supply, view), ranks, wear)
+    return supply
+
+
+def advanced(stand_in: FleetSupply, hour: int, participation: float, x: np.ndarray) -> FleetSupply:
+    """The stand-in after ``hour`` with setpoints ``x`` (kW, kvar; ``[P_1..P_n, Q_1..Q_n]``)
+    applied: what the controller expects the fleet to be at the next hour."""
+    supply = copy.deepcopy(stand_in)
+    supply.start_hour(hour, participation, 1.0)
+    n = len(supply.hubs)
+    supply.commit(supply.limit(x[:n], x[n:]), 1.0)
+    return supply
+
+
+def prior_soc(cfg: FleetConfig, shape: tuple[int, int]) -> np.ndarray:
+    """Per EV (hubs x EVs, by stay rank): the file's initial SOC range at evenly spaced
+    quantiles, in van der Corput order over the ranks, so that every group of lowest ranks
+    (the EVs that stay longest) spans the whole range as a random draw would."""
+    n_hubs, n = shape
+    order = np.argsort([_van_der_corput(r) for r in range(n)], kind="stable")
+    quantile = np.empty(n)
+    quantile[order] = (np.arange(n) + 0.5) / n
+    soc = cfg.soc_initial_min + (cfg.soc_initial_max - cfg.soc_initial_min) * quantile
+    return np.tile(soc, (n_hubs, 1))
+
+
+def _van_der_corput(r: int) -> float:
+    """``r``'s binary digits mirrored behind the point (0, .5, .25, .75, .125, ...)."""
+    x, scale = 0.0, 0.5
+    while r:
+        x, r, scale = x + scale * (r & 1), r >> 1, scale / 2
+    return x
+
+
+def _place(supply: FleetSupply, soc: np.ndarray, ranks: np.ndarray, wear: AgeingState) -> None:
+    """Give ``supply`` this state as a fresh day (as ``reset`` does after a draw)."""
     supply._drawn = (None, soc, ranks, wear)
     supply.soc, supply.ranks, supply.wear = soc, ranks, wear
     supply.soh = wear.soh()
     supply._morning_soc = soc
     supply.next_day(recharge=False)
-    return supply
 
 
-#: Bisection steps of the plugged-in group's SOC (2**-30: far below any SOC that matters).
+#: Bisection steps of each shift (2**-30: far below any SOC that matters).
 SOC_STEPS = 30
+#: Relative difference below which a stand-in already shows the observed capability.
+SHOWN_RTOL = 1e-9
 
 
-def _group_soc(supply: FleetSupply, view: FleetView, soh: float) -> np.ndarray:
-    """Per EV (hubs x EVs): the plugged-in group's SOC, then the absent group's."""
-    n_hubs, n = supply.shape
-    mean = np.asarray(view.mean_soc, dtype=float)
-    plugged = np.asarray(view.plugged_in, dtype=int)
+def _shown_soc(supply: FleetSupply, view: FleetView) -> np.ndarray:
+    """The stand-in's SOCs shifted per hub (plugged-in EVs, then absent ones) to show the
+    observed discharge capability and mean SOC (module docstring)."""
+    soc, plugged = supply.soc, supply.plugged
+    pack, soh = supply.pack, supply.soh
+    k = pack.k(soh)
     seen = np.asarray(view.p_discharge_avail_kw, dtype=float)
-    pack, soh_arr = supply.pack, np.full(n_hubs, soh)
-    k = pack.k(soh_arr)
 
-    def capability(s: np.ndarray) -> np.ndarray:  # the plugged-in group's total, kW
-        return plugged * pack.capability(s, soh_arr, k, k * pack.integral(s), 1.0)[0]
+    def capability(shift: np.ndarray) -> np.ndarray:  # the plugged-in EVs' total, kW
+        s = np.clip(soc + shift[:, None], 0.0, 1.0)
+        cap = pack.capability(s, soh, k, k * pack.integral(s), 1.0)[0]
+        return np.where(plugged, cap, 0.0).sum(axis=1)
 
-    lo, hi = np.zeros(n_hubs), np.ones(n_hubs)
-    for _ in range(SOC_STEPS):  # the lowest SOC that shows the observed capability
+    zero = np.zeros(len(seen))
+    shown = capability(zero)
+    up = shown < seen
+    # Where the capability is already shown, the state stays (a full EV shows only a floor).
+    keep = np.abs(shown - seen) <= SHOWN_RTOL * np.maximum(seen, 1.0)
+    # The shift where the capability crosses the observed one, from the side of the state.
+    lo, hi = np.where(up, 0.0, -1.0), np.where(up, 1.0, 0.0)
+    for _ in range(SOC_STEPS):
         mid = 0.5 * (lo + hi)
-        below = capability(mid) < seen
+        c = capability(mid)
+        below = np.where(up, c < seen, c <= seen)
         lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
-    s_plugged = np.where(plugged > 0, np.maximum(hi, mean), mean)
-    absent = n - plugged
-    rest = np.divide(n * mean - plugged * s_plugged, absent, out=mean.copy(), where=absent > 0)
-    s_absent = np.clip(rest, 0.0, 1.0)
-    ev = np.arange(n)[None, :]
-    return np.where(ev < plugged[:, None], s_plugged[:, None], s_absent[:, None])
+    shift = np.where(keep, 0.0, hi)
+    soc = np.where(plugged, np.clip(soc + shift[:, None], 0.0, 1.0), soc)
+    # The absent EVs: the observed mean, as far as an EV can be empty or full.
+    n = soc.shape[1]
+    want = n * np.asarray(view.mean_soc, dtype=float)
+    absent = ~plugged
+
+    def total(shift: np.ndarray) -> np.ndarray:
+        return np.where(absent, np.clip(soc + shift[:, None], 0.0, 1.0), soc).sum(axis=1)
+
+    lo, hi = np.full(len(want), -1.0), np.full(len(want), 1.0)
+    for _ in range(SOC_STEPS):
+        mid = 0.5 * (lo + hi)
+        below = total(mid) < want
+        lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
+    return np.where(absent, np.clip(soc + hi[:, None], 0.0, 1.0), soc)

@@ -8,12 +8,15 @@ import dataclasses
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from v2gctl.cli import main
 from v2gctl.controllers.base import Controller, Observation
 from v2gctl.errors import ConfigError
 from v2gctl.fleet import load_fleet
-from v2gctl.optimal.forecast import observed_participation, observed_supply
+from v2gctl.fleet.battery import stored_kwh
+from v2gctl.optimal.forecast import advanced, observed_participation, observed_supply, prior_soc
 from v2gctl.profiles import DayProfile, parse_profile
 from v2gctl.simulation import DaySimulator, Scenario
 
@@ -122,6 +125,65 @@ def test_the_stand_in_fleet_shows_what_was_observed():
     late = recorder.seen[-3].fleet
     drained = dataclasses.replace(late, mean_soc=np.full(2, 0.21))  # the absent EVs near empty
     assert shown(drained, mean_too=False) == pytest.approx(late.p_discharge_avail_kw, rel=0.01)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(1, 400))
+def test_the_prior_spreads_the_file_range_over_every_group_of_lowest_ranks(n):
+    """The prior: the file's initial SOC range at evenly spaced quantiles, and the m lowest
+    ranks (the EVs that stay longest) centred to within 1.5/m of the range (a random group of
+    m is off by about 0.3/sqrt(m))."""
+    cfg = load_fleet("default")
+    soc = prior_soc(cfg, (2, n))
+    assert np.array_equal(soc[0], soc[1])
+    u = (soc[0] - cfg.soc_initial_min) / (cfg.soc_initial_max - cfg.soc_initial_min)
+    assert np.allclose(np.sort(u), (np.arange(n) + 0.5) / n)
+    m = np.arange(1, n + 1)
+    assert (np.abs(np.cumsum(u) / m - 0.5) <= 1.5 / m).all()
+
+
+def _plugged_kwh(supply) -> np.ndarray:
+    """Energy above ``soc_min`` in each hub's plugged-in EVs (what V2G can take), kWh."""
+    cfg = supply.cfg
+    usable = stored_kwh(cfg, supply.soc, supply.soh) - stored_kwh(cfg, cfg.soc_min, supply.soh)
+    return np.where(supply.plugged, np.maximum(usable, 0.0), 0.0).sum(axis=1)
+
+
+def test_the_tracked_stand_in_follows_the_fleet_it_cannot_see():
+    """Moved on hour by hour by the setpoints applied, and shifted to show each hour's view,
+    the stand-in's usable energy stays within 15 % of the real fleet's (where there is some
+    to speak of) and nearer to it than a stand-in rebuilt from each hour's view alone."""
+    sim = DaySimulator(Scenario(hubs=("890", "844"), profile="aggressive", seed=1))
+    cfg, truth, views = load_fleet("default"), [], []
+
+    class Steady(Controller):
+        """Discharges at 40 % of the rating with 30 % vars every hour (a day to observe)."""
+
+        def act(self, observation):
+            truth.append(_plugged_kwh(sim.supply))
+            views.append(observation)
+            return np.tile([0.4, 0.3], (2, 1))
+
+    hourly = sim.run(Steady(sim.context())).hourly
+    applied = np.hstack([hourly[c].to_numpy().reshape(24, 2) for c in ("p_sup_kw", "q_sup_kvar")])
+    stand_in, errors = None, {"tracked": 0.0, "rebuilt": 0.0}
+    for obs, true in zip(views, truth, strict=True):
+        share = observed_participation(obs.fleet, cfg.evs_per_hub)
+        tracked = observed_supply(cfg, sim.hubs, obs.fleet, stand_in)
+        for name, supply in (("tracked", tracked), ("rebuilt", None)):
+            supply = supply or observed_supply(cfg, sim.hubs, obs.fleet)
+            supply.start_hour(obs.hour, share, 1.0)
+            shown = supply.view()
+            assert shown.p_discharge_avail_kw == pytest.approx(
+                obs.fleet.p_discharge_avail_kw, rel=1e-6, abs=1e-6
+            )
+            assert shown.mean_soc == pytest.approx(obs.fleet.mean_soc, abs=1e-6)
+            errors[name] += float(np.abs(_plugged_kwh(supply) - true).sum())
+            if name == "tracked":
+                some = true > 300
+                assert _plugged_kwh(supply)[some] == pytest.approx(true[some], rel=0.15)
+        stand_in = advanced(tracked, obs.hour, share, applied[obs.hour])
+    assert errors["tracked"] < errors["rebuilt"], errors
 
 
 def test_charging_keeps_an_hour_in_the_band():

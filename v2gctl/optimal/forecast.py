@@ -72,9 +72,7 @@ def observed_supply(
         soh = 0.5 * (cfg.soh_initial_min + cfg.soh_initial_max)
         lost = np.full(shape, 1.0 - soh)
         soc = prior_soc(cfg, shape)
-        wear = AgeingState.from_losses(
-            cfg.calendar_share * lost, (1.0 - cfg.calendar_share) * lost
-        )
+        wear = AgeingState.from_losses(cfg.calendar_share * lost, (1.0 - cfg.calendar_share) * lost)
         # The stand-in's ranks are its own: the prior spreads the SOCs over them.
         ranks = np.tile(np.arange(shape[1]), (shape[0], 1))
     else:

@@ -167,8 +167,9 @@ def write_doc(data: dict, args: argparse.Namespace, seeds: list, noises: list, k
         "oracle plans the actual day and the fleet's seed: it is a bound, not a controller.",
         "",
         "`mpc` (`v2gctl/controllers/mpc.py`) re-plans the rest of the day every hour with the "
-        "oracle's planner (`v2gctl/optimal/plan.py`) on the forecast and a stand-in fleet built "
-        "from the observed fleet view (`v2gctl/optimal/forecast.py`), applies the first hour, "
+        "oracle's planner (`v2gctl/optimal/plan.py`) on the forecast and a stand-in fleet it "
+        "tracks from the observed fleet views and its own setpoints "
+        "(`v2gctl/optimal/forecast.py`), applies the first hour, "
         "and may charge in hours that are in the band anyway; `hour_kwh=K` prices a violation "
         "hour at K kWh of battery energy. The issue asks for fleet seeds 0-19: on the 2-core "
         "machine shared by five sessions this table was generated with the seeds counted in "

@@ -4,14 +4,18 @@ Each hour it knows what a real operator knows: the observation (voltages, the pr
 fleet view per hub) and the forecast (``context.profile``: the nominal λ and participation of
 the hours ahead). It plans the rest of the day with the oracle's planner
 (:mod:`v2gctl.optimal.plan`: OpenDSS sensitivities, the greedy choice of hours to fix, the
-EV energy over the day) on a stand-in fleet built from the observed state
-(:mod:`v2gctl.optimal.forecast`), applies the plan's first hour and plans again the next
-hour. It never reads the fleet seed, the true future (``context.extras["actual_day"]`` is the
-oracle's), or the oracle's plan; a test proves the first action depends only on the forecast
-and the past.
+EV energy over the day) on a stand-in fleet it tracks (:mod:`v2gctl.optimal.forecast`: the
+fleet file's SOC spread at first, then the last hour's stand-in moved on by the setpoints it
+applied, each hour shifted to show the observed SOC and capability), applies the plan's first
+hour and plans again the next hour. It never reads the fleet seed, the true future
+(``context.extras["actual_day"]`` is the oracle's), or the oracle's plan; a test proves the
+first action depends only on the forecast and the past.
 
 Objectives: ``objective=hours`` (default): the fewest violation hours, then the highest
-minimum (the unfixable hours are lifted), then the least battery energy. ``hour_kwh=K``:
+minimum (the unfixed hours are lifted, but only where no fixed hour lies ahead: a plan on a
+forecast cannot count on the energy a later fixed hour was planned to leave; lifting anyway
+cost a violation hour and 2.4x the time on five hubs, aggressive), then the least battery
+energy. ``hour_kwh=K``:
 the least battery kWh + K per violation hour, so an hour that costs more than K kWh to fix is
 left in violation and its energy kept in the batteries (the operator's price of an hour outside
 the band). The plan may charge the EVs in hours that are in the band without help
@@ -110,27 +114,26 @@ class MPC(Controller):
         planner = self._get_planner()
         forecast = self.context.profile
         assert forecast is not None
+        self.plans += 1
         if fleet is None or self._fleet_cfg is None:  # no energy coupling: this hour only
             day = forecast_day(forecast, hour, observation.load_multiplier, None)
             only = np.zeros(len(day.v2g_active), dtype=bool)
             only[hour] = True
             day = type(day)(day.name, day.load_multiplier, day.participation, only, day.source)
             planner.restart(day, planner.make_supply, hour)
-        else:
-            cfg = self._fleet_cfg
-            share = observed_participation(fleet, cfg.evs_per_hub)
-            day = forecast_day(forecast, hour, observation.load_multiplier, share)
-            stand_in = observed_supply(cfg, self.context.hubs, fleet, self._expected(hour))
-            planner.restart(day, lambda: copy.deepcopy(stand_in), hour)
-        self.plans += 1
+            return planner.plan().x[hour]
+        cfg = self._fleet_cfg
+        share = observed_participation(fleet, cfg.evs_per_hub)
+        day = forecast_day(forecast, hour, observation.load_multiplier, share)
+        stand_in = observed_supply(cfg, self.context.hubs, fleet, self._expected(hour))
+        planner.restart(day, lambda: copy.deepcopy(stand_in), hour)
         x = planner.plan().x[hour]
-        if fleet is not None and self._fleet_cfg is not None:
-            self._last = (hour, share, stand_in, x)
+        self._last = (hour, share, stand_in, x)
         return x
 
     def _expected(self, hour: int) -> Any:
-        """The stand-in fleet of the hour before moved on by what was applied in it (what
-        this controller expects the fleet to be now); ``None`` when it did not act then."""
+        """The last hour's stand-in fleet moved on by the setpoints applied in it (what this
+        controller expects the fleet to be now); ``None`` when it did not act the hour before."""
         from v2gctl.optimal.forecast import advanced
 
         if self._last is None or self._last[0] != hour - 1:

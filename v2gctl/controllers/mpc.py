@@ -13,10 +13,10 @@ first action depends only on the forecast and the past.
 
 Objectives: ``objective=hours`` (default): the fewest violation hours, then the highest
 minimum (the unfixed hours are lifted, but only where no fixed hour lies ahead: a plan on a
-forecast cannot count on the energy a later fixed hour was planned to leave; lifting anyway
-cost a violation hour and 2.4x the time on five hubs, aggressive), then the least battery
-energy. ``hour_kwh=K``:
-the least battery kWh + K per violation hour, so an hour that costs more than K kWh to fix is
+forecast cannot count on the energy a later fixed hour was planned to leave: lifting anyway,
+tried on five hubs, aggressive, seed 1, load noise 0, gave Min 0.812 for 12 violation hours
+instead of 0.808 for 11), then the least battery energy. ``hour_kwh=K``: the least battery
+kWh + K per violation hour, so an hour that costs more than K kWh to fix is
 left in violation and its energy kept in the batteries (the operator's price of an hour outside
 the band). The plan may charge the EVs in hours that are in the band without help
 (``charge=yes``, the default).

@@ -4,15 +4,19 @@ Each hour it knows what a real operator knows: the observation (voltages, the pr
 fleet view per hub) and the forecast (``context.profile``: the nominal λ and participation of
 the hours ahead). It plans the rest of the day with the oracle's planner
 (:mod:`v2gctl.optimal.plan`: OpenDSS sensitivities, the greedy choice of hours to fix, the
-EV energy over the day) on a stand-in fleet built from the observed state
-(:mod:`v2gctl.optimal.forecast`), applies the plan's first hour and plans again the next
-hour. It never reads the fleet seed, the true future (``context.extras["actual_day"]`` is the
-oracle's), or the oracle's plan; a test proves the first action depends only on the forecast
-and the past.
+EV energy over the day) on a stand-in fleet it tracks (:mod:`v2gctl.optimal.forecast`: the
+fleet file's SOC spread at first, then the last hour's stand-in moved on by the setpoints it
+applied, each hour shifted to show the observed SOC and capability), applies the plan's first
+hour and plans again the next hour. It never reads the fleet seed, the true future
+(``context.extras["actual_day"]`` is the oracle's), or the oracle's plan; a test proves the
+first action depends only on the forecast and the past.
 
 Objectives: ``objective=hours`` (default): the fewest violation hours, then the highest
-minimum (the unfixable hours are lifted), then the least battery energy. ``hour_kwh=K``:
-the least battery kWh + K per violation hour, so an hour that costs more than K kWh to fix is
+minimum (the unfixed hours are lifted, but only where no fixed hour lies ahead: a plan on a
+forecast cannot count on the energy a later fixed hour was planned to leave: lifting anyway,
+tried on five hubs, aggressive, seed 1, load noise 0, gave Min 0.812 for 12 violation hours
+instead of 0.808 for 11), then the least battery energy. ``hour_kwh=K``: the least battery
+kWh + K per violation hour, so an hour that costs more than K kWh to fix is
 left in violation and its energy kept in the batteries (the operator's price of an hour outside
 the band). The plan may charge the EVs in hours that are in the band without help
 (``charge=yes``, the default).
@@ -20,6 +24,7 @@ the band). The plan may charge the EVs in hours that are in the band without hel
 
 from __future__ import annotations
 
+import copy
 from typing import Any, ClassVar
 
 import numpy as np
@@ -86,6 +91,8 @@ class MPC(Controller):
         self._fleet_cfg: Any = None
         #: Plans made since the last reset (one per hour acted in).
         self.plans = 0
+        #: (hour, participation, stand-in fleet, setpoints) of the last hour acted in.
+        self._last: tuple[int, float, Any, np.ndarray] | None = None
 
     def reset(self, seed: int | None = None) -> None:
         """A new day: nothing carries over but what the planner learnt about the feeder.
@@ -93,6 +100,7 @@ class MPC(Controller):
         The seed is not read: the fleet it draws is only known through observations.
         """
         self.plans = 0
+        self._last = None
 
     def act(self, observation: Observation) -> np.ndarray:
         x = self.plan_hour(observation)
@@ -106,19 +114,32 @@ class MPC(Controller):
         planner = self._get_planner()
         forecast = self.context.profile
         assert forecast is not None
+        self.plans += 1
         if fleet is None or self._fleet_cfg is None:  # no energy coupling: this hour only
             day = forecast_day(forecast, hour, observation.load_multiplier, None)
             only = np.zeros(len(day.v2g_active), dtype=bool)
             only[hour] = True
             day = type(day)(day.name, day.load_multiplier, day.participation, only, day.source)
             planner.restart(day, planner.make_supply, hour)
-        else:
-            cfg, hubs = self._fleet_cfg, self.context.hubs
-            share = observed_participation(fleet, cfg.evs_per_hub)
-            day = forecast_day(forecast, hour, observation.load_multiplier, share)
-            planner.restart(day, lambda: observed_supply(cfg, hubs, fleet), hour)
-        self.plans += 1
-        return planner.plan().x[hour]
+            return planner.plan().x[hour]
+        cfg = self._fleet_cfg
+        share = observed_participation(fleet, cfg.evs_per_hub)
+        day = forecast_day(forecast, hour, observation.load_multiplier, share)
+        stand_in = observed_supply(cfg, self.context.hubs, fleet, self._expected(hour))
+        planner.restart(day, lambda: copy.deepcopy(stand_in), hour)
+        x = planner.plan().x[hour]
+        self._last = (hour, share, stand_in, x)
+        return x
+
+    def _expected(self, hour: int) -> Any:
+        """The last hour's stand-in fleet moved on by the setpoints applied in it (what this
+        controller expects the fleet to be now); ``None`` when it did not act the hour before."""
+        from v2gctl.optimal.forecast import advanced
+
+        if self._last is None or self._last[0] != hour - 1:
+            return None
+        last_hour, share, stand_in, x = self._last
+        return advanced(stand_in, last_hour, share, x)
 
     def _get_planner(self) -> Any:
         if self._planner is None:

@@ -73,12 +73,15 @@ def stats(values: list[float]) -> tuple[float, float]:
     return mean, confidence_half_width(values) if len(values) > 1 else math.nan
 
 
-def collect(folder: Path) -> dict:
-    """(hubs, profile, noise, label) -> metric -> list over seeds."""
+def collect(folder: Path, seeds: dict[float, list[int]]) -> dict:
+    """(hubs, profile, noise, label) -> metric -> list over the asked seeds (the folder may
+    hold more: a sweep extended with other seeds is not reported unasked)."""
     frame = load_sweep(folder)
     frame = frame[frame["status"] == "ok"]
     out: dict = {}
     for _, r in frame.iterrows():
+        if int(r["seed"]) not in seeds.get(float(r["load_noise"]), ()):
+            continue
         opts = json.loads(r["options"]) if r["options"] else {}
         key = (r["hubs"], r["profile"], float(r["load_noise"]), label(r["controller"], opts))
         cell = out.setdefault(key, {})
@@ -136,7 +139,7 @@ def main() -> None:
             run_sweep(todo, folder, runner)
     curve = sorted(kwh + fine + coarse, key=float)
     wanted = {label(c, o) for _, c, o in CONTROLLERS} | {f"mpc hour_kwh={k}" for k in curve}
-    data = {k: v for k, v in collect(folder).items() if k[3] in wanted and k[2] in noises}
+    data = {k: v for k, v in collect(folder, seeds).items() if k[3] in wanted and k[2] in noises}
     write_doc(data, args, seeds, noises, curve)
 
 

@@ -3,8 +3,17 @@
 from __future__ import annotations
 
 import pytest
+from hypothesis import HealthCheck, settings
 
 from v2gctl.resources import resolve_feeder
+
+# CI and this machine are shared 2-core boxes: a loaded core makes hypothesis's input
+# generation "too slow" and trips its deadline without any test being wrong (seen: 8 inputs of
+# a 24x3 float array in 1 s at load 8). The properties are unchanged; only timing checks go.
+settings.register_profile(
+    "shared-machine", deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
+settings.load_profile("shared-machine")
 
 
 @pytest.fixture(scope="session")

@@ -174,9 +174,9 @@ def write_doc(data: dict, args: argparse.Namespace, seeds: list, noises: list, k
         "tracks from the observed fleet views and its own setpoints "
         "(`v2gctl/optimal/forecast.py`), applies the first hour, "
         "and may charge in hours that are in the band anyway; `hour_kwh=K` prices a violation "
-        "hour at K kWh of battery energy. The issue asks for fleet seeds 0-19: on the 2-core "
-        "machine shared by five sessions this table was generated with the seeds counted in "
-        "each section's heading; `--seeds 0-19` resumes the same sweep folder and adds the rest.",
+        "hour at K kWh of battery energy. Each section's heading counts its seeds; the sweep "
+        "folder (`--folder`) keeps every finished day, so a rerun with more seeds only adds "
+        "the missing days, and the table reports exactly the seeds asked for.",
         "",
         "Cells: mean ± 95 % confidence half-width over the seeds (Student t). Viol. h: hours "
         "with the feeder mean below 0.95 pu; Min: the lowest hourly feeder mean (pu); kWh: "

@@ -131,7 +131,9 @@ def test_shipped_metadata_says_how_it_was_made():
     meta = read_metadata(SHARED)
     assert meta["actor"] == "shared" and meta["hub_features"] == list(HUB_FEATURES)
     assert meta["observation"] == "hub-local" and meta["feeder"] == "ieee123"
-    assert "--hubs auto:8" in meta["command"] and "--policy shared" in meta["command"]
+    # The command names the buses it was trained on (today's auto:8 sites others).
+    assert f"--hubs {','.join(meta['hubs'])} " in meta["command"]
+    assert "--policy shared" in meta["command"] and len(meta["hubs"]) == 8
     assert meta["train_wall_s"] > 0 and SHARED.with_name(f"{SHARED.stem}-training.png").is_file()
 
 

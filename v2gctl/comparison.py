@@ -56,7 +56,7 @@ class ComparisonRow:
     def label(self) -> str:
         """The row's name in the paper's style: ``Droop (no EV)``, ``RL (EV-constr.)``."""
         name = _LABELS.get(self.controller, self.controller)
-        return f"{name} ({'EV-constr.' if self.ev_constraints else 'no EV'})"
+        return f"{name} ({ev_label(self.ev_constraints)})"
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -92,6 +92,11 @@ class Comparison:
             "rows": [r.as_dict() for r in self.rows],
             "notes": list(self.notes),
         }
+
+
+def ev_label(ev_constraints: bool) -> str:
+    """The paper's suffix of a row's name: ``EV-constr.`` or ``no EV``."""
+    return "EV-constr." if ev_constraints else "no EV"
 
 
 def battery_figure(summary: Mapping[str, Any], key: str) -> float | None:

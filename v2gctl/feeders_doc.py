@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from v2gctl.comparison import ComparisonRow, run_comparison
+from v2gctl.comparison import ComparisonRow, ev_label, run_comparison
 from v2gctl.metrics import day_summary, metric_node_indices
 from v2gctl.simulation import Scenario, day_profile, site_scenario_hubs
 
@@ -117,7 +117,7 @@ def study_section(study: FeederStudy) -> list[str]:
         rows = [(r.label, r) for r in comparison.rows]
         for label, controller, options in study.option_rows:
             extra = run_comparison(scenario, [controller], options={controller: dict(options)})
-            rows += [(f"{label} ({_ev(r.ev_constraints)})", r) for r in extra.rows]
+            rows += [(f"{label} ({ev_label(r.ev_constraints)})", r) for r in extra.rows]
         rows.sort(key=lambda pair: pair[1].ev_constraints)  # stable: no-EV rows first
         peak = max(day_profile(scenario).load_multiplier)
         if siting is not None:
@@ -179,10 +179,6 @@ def siting_section(feeder: str, load_scales: tuple[float, ...]) -> list[str]:
             f"{day.fewer_hours_than()} / {day.equal_hours()} | {' | '.join(cells[1:])} |"
         )
     return [*lines, ""]
-
-
-def _ev(ev_constraints: bool) -> str:
-    return "EV-constr." if ev_constraints else "no EV"
 
 
 def render(feeders: list[str]) -> str:

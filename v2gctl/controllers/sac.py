@@ -24,13 +24,13 @@ def find_shipped_policy(feeder: str, hubs: tuple[str, ...], episode: str = "rand
     """The shipped policy trained for this feeder master file and hub list (in order), on
     ``episode`` episodes (``random``: the paper's phase 1; ``day``: fleet days)."""
     from v2gctl.resources import shipped_dir
-    from v2gctl.rl.policy_files import read_metadata
+    from v2gctl.rl.policy_files import is_shared, read_metadata
 
     folder = shipped_dir("policies")
     offered = []
     for meta_path in sorted(folder.glob("*.json")):
         meta = read_metadata(meta_path)
-        if meta.get("episode", "random") != episode or meta.get("actor") == SHARED:
+        if meta.get("episode", "random") != episode or is_shared(meta):
             continue
         offered.append(f"{Path(meta['feeder_master']).name}:{','.join(meta['hubs'])}")
         if meta["feeder_master"] == Path(feeder).name and tuple(meta["hubs"]) == hubs:
@@ -64,10 +64,10 @@ SHARED = "shared"
 def find_shared_policy() -> Path:
     """The shipped shared-weights policy (metadata ``actor`` ``shared``)."""
     from v2gctl.resources import shipped_dir
-    from v2gctl.rl.policy_files import read_metadata
+    from v2gctl.rl.policy_files import is_shared, read_metadata
 
     for meta_path in sorted(shipped_dir("policies").glob("*.json")):
-        if read_metadata(meta_path).get("actor") == "shared":
+        if is_shared(read_metadata(meta_path)):
             return meta_path
     raise ConfigError(
         "no shared-weights SAC policy is shipped (train one: v2gctl train --phase1 --policy "

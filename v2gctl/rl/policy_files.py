@@ -116,6 +116,12 @@ def read_metadata(path: str | Path) -> dict[str, Any]:
     return meta
 
 
+def is_shared(meta: dict[str, Any]) -> bool:
+    """Whether the policy is a shared-weights one (metadata ``actor`` ``shared``): one network
+    for every hub's row of local features, so it fits any feeder and hub set."""
+    return meta.get("actor") == "shared"
+
+
 def _check_fields(meta: dict[str, Any], where: Path) -> None:
     """The fields :func:`load_policy` and :func:`check_compatible` rely on, with their types."""
 
@@ -144,7 +150,7 @@ def _check_fields(meta: dict[str, Any], where: Path) -> None:
         raise fail("observation_size", "a positive integer")
     if meta.get("actor", "mlp") not in ("mlp", "shared"):
         raise fail("actor", "mlp or shared")
-    if meta.get("actor") == "shared" and not names(meta.get("hub_features")):
+    if is_shared(meta) and not names(meta.get("hub_features")):
         raise fail("hub_features", "a list of feature names")
     arch = meta.get("hyperparameters", {})
     arch = arch.get("net_arch") if isinstance(arch, dict) else None
@@ -165,7 +171,7 @@ def check_compatible(
 ) -> None:
     """Raise a ConfigError unless the policy was trained for this feeder, hub set and layout
     (a shared-weights policy fits every one)."""
-    if meta.get("actor") == "shared":
+    if is_shared(meta):
         return
     trained_master = Path(meta["feeder_master"]).name
     if trained_master != Path(feeder).name:
@@ -194,7 +200,7 @@ class LoadedPolicy:
     @property
     def shared(self) -> bool:
         """One actor network for every hub's row of local features (any hub set)."""
-        return self.metadata.get("actor") == "shared"
+        return is_shared(self.metadata)
 
     def act(
         self,
@@ -261,7 +267,7 @@ def load_policy(path: str | Path) -> LoadedPolicy:
     ``.safetensors`` weights."""
     meta = read_metadata(path)
     weights = _weights_file(Path(path).expanduser())
-    shared = meta.get("actor") == "shared"  # its network sees one hub's row, acts for one hub
+    shared = is_shared(meta)  # its network sees one hub's row, acts for one hub
     actor = NumpyActor(
         read_weights(weights),
         meta["hyperparameters"]["net_arch"],

@@ -150,10 +150,11 @@ class FleetSupply:
                 cap = np.zeros((2, *self.shape))
             else:
                 current = hour.soc is self.soc and hour.soh is self.soh
-                k, stored = self._stored_kwh() if current else self._energy_of(hour.soc, hour.soh)
-                cap = self.pack.capability(hour.soc, hour.soh, k, stored, hour.dt_h)
-                if hour.n_plugged < self.cfg.evs_per_hub:  # np.where(True, x, 0.0) is x
-                    cap = np.where(hour.plugged, cap, 0.0)
+                energy = self._stored_kwh() if current else self._energy_of(hour.soc, hour.soh)
+                partial = hour.n_plugged < self.cfg.evs_per_hub
+                cap = self._plugged_capability(
+                    hour.soc, hour.soh, energy, hour.plugged if partial else None, hour.dt_h
+                )
             hour.cap, hour.avail = cap, cap.sum(axis=2)
         return hour
 
@@ -189,6 +190,20 @@ class FleetSupply:
             self._energy = self._energy_of(self.soc, self.soh)
             self._energy_for = (self.soc, self.soh)
         return self._energy
+
+    def _plugged_capability(
+        self,
+        soc: np.ndarray,
+        soh: np.ndarray,
+        energy: tuple[np.ndarray, np.ndarray],
+        plugged: np.ndarray | None,
+        dt_h: float,
+    ) -> np.ndarray:
+        """``[discharge, charge]`` per EV, kW, at ``soc``/``soh`` (any leading shape) with
+        ``energy`` = (k, stored kWh); 0 where ``plugged`` is False (``None``: every EV is
+        plugged in, and np.where(True, x, 0.0) would be x)."""
+        cap = self.pack.capability(soc, soh, *energy, dt_h)
+        return cap if plugged is None else np.where(plugged, cap, 0.0)
 
     def _energy_of(self, soc: np.ndarray, soh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(k, stored kWh) of packs at ``soc`` and ``soh`` (any shape, elementwise)."""
@@ -339,9 +354,9 @@ class FleetSupply:
             todo = list(group.values())
             soc = np.array([h.soc for h in todo])
             soh = np.array([h.soh for h in todo])
-            cap = self.pack.capability(soc, soh, *self._energy_of(soc, soh), dt_h)
-            if any(h.n_plugged < self.cfg.evs_per_hub for h in todo):
-                cap = np.where(np.array([h.plugged for h in todo]), cap, 0.0)
+            partial = any(h.n_plugged < self.cfg.evs_per_hub for h in todo)
+            plugged = np.array([h.plugged for h in todo]) if partial else None
+            cap = self._plugged_capability(soc, soh, self._energy_of(soc, soh), plugged, dt_h)
             avail = cap.sum(axis=-1)
             for i, hour in enumerate(todo):
                 hour.cap, hour.avail = cap[:, i], avail[:, i]

@@ -21,6 +21,7 @@ A receding-horizon controller may not read the fleet's seed or the true future. 
 from __future__ import annotations
 
 import copy
+from collections.abc import Callable
 
 import numpy as np
 
@@ -147,14 +148,14 @@ def _shown_soc(supply: FleetSupply, view: FleetView) -> np.ndarray:
     up = shown < seen
     # Where the capability is already shown, the state stays (a full EV shows only a floor).
     keep = np.abs(shown - seen) <= SHOWN_RTOL * np.maximum(seen, 1.0)
+
     # The shift where the capability crosses the observed one, from the side of the state.
-    lo, hi = np.where(up, 0.0, -1.0), np.where(up, 1.0, 0.0)
-    for _ in range(SOC_STEPS):
-        mid = 0.5 * (lo + hi)
-        c = capability(mid)
-        below = np.where(up, c < seen, c <= seen)
-        lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
-    shift = np.where(keep, 0.0, hi)
+    def short_of_seen(shift: np.ndarray) -> np.ndarray:
+        c = capability(shift)
+        return np.where(up, c < seen, c <= seen)
+
+    crossing = _bisect(np.where(up, 0.0, -1.0), np.where(up, 1.0, 0.0), short_of_seen)
+    shift = np.where(keep, 0.0, crossing)
     soc = np.where(plugged, np.clip(soc + shift[:, None], 0.0, 1.0), soc)
     # The absent EVs: the observed mean, as far as an EV can be empty or full.
     n = soc.shape[1]
@@ -164,9 +165,17 @@ def _shown_soc(supply: FleetSupply, view: FleetView) -> np.ndarray:
     def total(shift: np.ndarray) -> np.ndarray:
         return np.where(absent, np.clip(soc + shift[:, None], 0.0, 1.0), soc).sum(axis=1)
 
-    lo, hi = np.full(len(want), -1.0), np.full(len(want), 1.0)
+    shift = _bisect(np.full(len(want), -1.0), np.full(len(want), 1.0), lambda m: total(m) < want)
+    return np.where(absent, np.clip(soc + shift[:, None], 0.0, 1.0), soc)
+
+
+def _bisect(
+    lo: np.ndarray, hi: np.ndarray, below: Callable[[np.ndarray], np.ndarray]
+) -> np.ndarray:
+    """Per hub, the upper end of ``[lo, hi]`` after :data:`SOC_STEPS` halvings towards where
+    ``below(shift)`` turns false (``below`` true at ``lo``, false at ``hi``)."""
     for _ in range(SOC_STEPS):
         mid = 0.5 * (lo + hi)
-        below = total(mid) < want
-        lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
-    return np.where(absent, np.clip(soc + hi[:, None], 0.0, 1.0), soc)
+        is_below = below(mid)
+        lo, hi = np.where(is_below, mid, lo), np.where(is_below, hi, mid)
+    return hi

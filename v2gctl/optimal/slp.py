@@ -177,8 +177,8 @@ def _csr(a: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
 
 class HourLP:
     """Both lexicographic stages of one hour's LP in one HiGHS model, built once per
-    :func:`solve_hour` and updated at every iterate, so each solve starts from the last
-    basis (stage 2 from stage 1's, the next iterate from this one's).
+    :func:`solve_hour` and updated at every iterate (each stage is still solved cold: see
+    :meth:`_stage`).
 
     Columns: ``y`` (m setpoints), ``s`` (the mean's shortfall), ``c`` (n hub costs, >= 0 as
     every cost row implies), then one excess ``o`` per node that has been near its cap at

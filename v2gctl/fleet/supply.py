@@ -39,23 +39,17 @@ class FleetSupply:
         self._no_energy.flags.writeable = False
         self.reset(seed)
 
-    #: What a copy shares: the configuration and models, and the drawn state (replaced,
-    #: never changed in place).
-    _SHARED = frozenset({"cfg", "hubs", "pack", "_drawn", "_floor_integral", "_no_energy"})
-
     def __deepcopy__(self, memo: dict) -> FleetSupply:
-        """An independent copy that shares what never changes: a day planner copies the
-        fleet before every hour of every replay. The committed hours' log is copied as a
-        list (its arrays are never changed in place, see :class:`_Hour`)."""
+        """An independent copy in a few attribute copies: a day planner copies the fleet
+        before every hour of every replay. Every state array is replaced, never changed in
+        place (module docstring), so the copy shares them; only the holders that change are
+        copied: the committed hours' log (a list) and the wear (its arrays are replaced on
+        the object). The hour's lazily filled capability is shared: both fill it alike."""
         new = object.__new__(type(self))
         memo[id(self)] = new
-        for key, value in vars(self).items():
-            if key in self._SHARED:
-                new.__dict__[key] = value
-            elif key == "_log":
-                new.__dict__[key] = list(value)
-            else:
-                new.__dict__[key] = copy.deepcopy(value, memo)
+        new.__dict__.update(self.__dict__)
+        new._log = list(self._log)
+        new.wear = copy.copy(self.wear)
         return new
 
     @property

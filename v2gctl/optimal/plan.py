@@ -370,6 +370,8 @@ class DayPlanner:
         plan = self.simulate(dict.fromkeys(easy, self.target))
         assert plan is not None
         for hour in hard:
+            if self._first_hour_settled(hard, fixed, tried=hour):
+                break
             trial = sorted([*fixed, hour])
             targets = dict.fromkeys([*easy, *trial], self.target)
             got = self.simulate(targets, base=plan, start=hour, required=trial)
@@ -385,6 +387,25 @@ class DayPlanner:
                 return plan
             return self._water_level(plan, easy + fixed, rest, self.threshold) if rest else plan
         return self._water_level(plan, easy + fixed, [], self._inactive_floor())
+
+    def _first_hour_settled(self, hard: list[int], fixed: list[int], *, tried: int) -> bool:
+        """Whether the first hour's setpoints are final before ``tried`` is tried
+        (``first_hour_only``): no later greedy step can change them.
+
+        A trial replays the day from its own hour, so after the first hour's trial (or with
+        no trial of it) its setpoints stay as they are; what is left to decide is only
+        whether the water level will lift it, which it does not when the first hour is
+        fixed or easy, nor with ``hour_kwh``, nor (``protect_fixed``) once any later hour
+        is fixed.
+        """
+        if not self.first_hour_only or (self.objective != "hours" and self.hour_kwh is None):
+            return False
+        first = self.first_hour
+        if first not in hard or first in fixed:
+            return True
+        if hard.index(tried) <= hard.index(first):
+            return False  # the first hour's trial is still to come
+        return self.hour_kwh is not None or (self.protect_fixed and bool(fixed))
 
     def _worth(self, got: DayPlan, plan: DayPlan) -> bool:
         """Whether one more fixed hour is worth its extra energy (``hour_kwh``)."""

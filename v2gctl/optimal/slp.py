@@ -196,6 +196,10 @@ class HourLP:
         h = highspy.Highs()
         h.setOptionValue("output_flag", False)
         h.setOptionValue("simplex_strategy", 1)  # dual simplex, as scipy's "highs" runs it
+        # Presolve took about 3/4 of each run's time on these few rows and columns; without
+        # it, reduced costs of ~1e-7 (pu per kW) must still count as improving.
+        h.setOptionValue("presolve", "off")
+        h.setOptionValue("dual_feasibility_tolerance", 1e-10)
         lo, hi = limits.box()
         n_cols = m + 1 + n
         col_lo = np.concatenate([lo, np.zeros(1 + n)])

@@ -45,7 +45,7 @@ import numpy as np
 
 from v2gctl.engine import FeederEngine
 from v2gctl.optimal.sensitivity import SensitivityCache, solve_at
-from v2gctl.optimal.slp import POLYGON, HourLimits, solve_hour
+from v2gctl.optimal.slp import POLYGON, HourLimits, mean, solve_hour
 from v2gctl.profiles import DayProfile
 from v2gctl.supply import HubSupply
 
@@ -293,7 +293,7 @@ class DayPlanner:
             x = np.concatenate([dispatch.p_kw, dispatch.q_kvar])
             plan.x[hour] = x
             self.engine.set_load_multiplier(lam)
-            plan.means[hour] = float(solve_at(self.engine, x).mean())
+            plan.means[hour] = mean(solve_at(self.engine, x))
             if hour in need and plan.means[hour] < self.threshold + FIXED_SLACK:
                 return None
             if at_least is not None and hour in at_least[0] and plan.means[hour] < at_least[1]:
@@ -304,7 +304,7 @@ class DayPlanner:
 
     def _in_band(self, hour: int, floor: float) -> bool:
         """Whether the hour's idle mean is above ``floor`` (with room to charge)."""
-        return float(self.idle_voltages(hour).mean()) >= floor + 2 * FIXED_SLACK
+        return mean(self.idle_voltages(hour)) >= floor + 2 * FIXED_SLACK
 
     def charge(self, hour: int, supply: HubSupply, floor: float) -> np.ndarray:
         """The hardest charge (kW < 0; no vars) that keeps the hour's mean above ``floor``.
@@ -317,12 +317,12 @@ class DayPlanner:
         if not full.any():
             return np.zeros(2 * n)
         self.engine.set_load_multiplier(float(self.profile.load_multiplier[hour]))
-        m0 = float(self.idle_voltages(hour).mean())
+        m0 = mean(self.idle_voltages(hour))
         want = floor + FIXED_SLACK
         share = 1.0
         for _ in range(CHARGE_STEPS):
             x = np.concatenate([share * full, np.zeros(n)])
-            m = float(solve_at(self.engine, x).mean())
+            m = mean(solve_at(self.engine, x))
             if m >= want:
                 return x
             # Linear in the charge between idle (m0 at 0) and here (m at share).
@@ -363,7 +363,7 @@ class DayPlanner:
 
     def _plan_coupled(self) -> DayPlan:
         """Energy over the day: greedy fixed hours, then a water level (module docstring)."""
-        idle_mean = {h: float(self.idle_voltages(h).mean()) for h in self.active}
+        idle_mean = {h: mean(self.idle_voltages(h)) for h in self.active}
         easy = [h for h in self.active if idle_mean[h] >= self.threshold + FIXED_SLACK]
         hard = sorted((h for h in self.active if h not in easy), key=lambda h: (-idle_mean[h], h))
         fixed: list[int] = []

@@ -78,7 +78,13 @@ class HourSolution:
 
 def violation(v: np.ndarray, target: float, v_cap: np.ndarray) -> float:
     """Mean shortfall below ``target`` plus the nodes' excess over their caps (pu)."""
-    return float(max(0.0, target - v.mean()) + np.clip(v - v_cap, 0.0, None).sum())
+    return float(max(0.0, target - mean(v)) + np.maximum(v - v_cap, 0.0).sum())
+
+
+def mean(v: np.ndarray) -> float:
+    """``v.mean()`` to the bit (numpy's mean is this sum and division) at half its overhead:
+    the planner takes a few thousand means of small arrays per day."""
+    return float(v.sum() / v.size)
 
 
 def solve_hour(
@@ -108,39 +114,39 @@ def solve_hour(
         v = solve_at(engine, x)
     f, c = violation(v, target, v_cap), limits.cost(x)
     if f == 0.0 and not x.any():
-        return HourSolution(x, v, float(v.mean()), f, c, 0, solves)
+        return HourSolution(x, v, mean(v), f, c, 0, solves)
     cache = SensitivityCache() if sensitivities is None else sensitivities
-    lp = HourLP(limits)
-    f_best = f
-    radius = float(np.max(hi - lo))
-    it = 0
-    for it in range(1, max_iterations + 1):  # noqa: B007 - reported
-        misses = cache.misses
-        jac = cache.jacobian(engine, x, v, lo, hi)
-        solves += len(x) * (cache.misses - misses)
-        step_lo, step_hi = np.maximum(lo, x - radius), np.minimum(hi, x + radius)
-        x_new = lp.step(jac, v, x, target, v_cap, step_lo, step_hi)
-        step = 0.0 if x_new is None else float(np.max(np.abs(x_new - x)))
-        if x_new is None or step < min_step:
-            break
-        solves += 1
-        try:
-            v_new = solve_at(engine, x_new)
-        except SolveError:
-            v_new = None
-        if v_new is not None:
-            f_new, c_new = violation(v_new, target, v_cap), limits.cost(x_new)
-            better = f_new < f - 1e-9 or (f_new <= f + 1e-9 and c_new < c - 1e-6)
-            if better and f_new <= f_best + VIOLATION_TOL:
-                x, v, f, c = x_new, v_new, f_new, c_new
-                f_best = min(f_best, f)
-                radius = max(radius, 2.0 * step)
-                continue
-        radius = 0.3 * step
-        if radius < min_step:
-            break
+    with HourLP(limits) as lp:
+        f_best = f
+        radius = float(np.max(hi - lo))
+        it = 0
+        for it in range(1, max_iterations + 1):  # noqa: B007 - reported
+            misses = cache.misses
+            jac = cache.jacobian(engine, x, v, lo, hi)
+            solves += len(x) * (cache.misses - misses)
+            step_lo, step_hi = np.maximum(lo, x - radius), np.minimum(hi, x + radius)
+            x_new = lp.step(jac, v, x, target, v_cap, step_lo, step_hi)
+            step = 0.0 if x_new is None else float(np.max(np.abs(x_new - x)))
+            if x_new is None or step < min_step:
+                break
+            solves += 1
+            try:
+                v_new = solve_at(engine, x_new)
+            except SolveError:
+                v_new = None
+            if v_new is not None:
+                f_new, c_new = violation(v_new, target, v_cap), limits.cost(x_new)
+                better = f_new < f - 1e-9 or (f_new <= f + 1e-9 and c_new < c - 1e-6)
+                if better and f_new <= f_best + VIOLATION_TOL:
+                    x, v, f, c = x_new, v_new, f_new, c_new
+                    f_best = min(f_best, f)
+                    radius = max(radius, 2.0 * step)
+                    continue
+            radius = 0.3 * step
+            if radius < min_step:
+                break
     solve_at(engine, x)
-    return HourSolution(x, v, float(v.mean()), f, c, it, solves)
+    return HourSolution(x, v, mean(v), f, c, it, solves)
 
 
 def _polygon_rows(limits: HourLimits, n_cols: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -175,6 +181,26 @@ def _csr(a: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
     return len(cols), starts, cols.astype(np.int32), a[rows, cols]
 
 
+#: Solver instances given back by finished LPs: a new one costs more than a small LP's run.
+_IDLE_SOLVERS: list[highspy.Highs] = []
+
+
+def _highs() -> highspy.Highs:
+    """An empty HiGHS model with the options every hour LP uses."""
+    if _IDLE_SOLVERS:
+        h = _IDLE_SOLVERS.pop()
+        h.clearModel()  # the model, its solution and basis go; the options stay
+        return h
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("simplex_strategy", 1)  # dual simplex, as scipy's "highs" runs it
+    # Presolve took about 3/4 of each run's time on these few rows and columns; without
+    # it, reduced costs of ~1e-7 (pu per kW) must still count as improving.
+    h.setOptionValue("presolve", "off")
+    h.setOptionValue("dual_feasibility_tolerance", 1e-10)
+    return h
+
+
 class HourLP:
     """Both lexicographic stages of one hour's LP in one HiGHS model, built once per
     :func:`solve_hour` and updated at every iterate (each stage is still solved cold: see
@@ -193,13 +219,7 @@ class HourLP:
     def __init__(self, limits: HourLimits) -> None:
         self.n, self.m = limits.n, 2 * limits.n
         n, m = self.n, self.m
-        h = highspy.Highs()
-        h.setOptionValue("output_flag", False)
-        h.setOptionValue("simplex_strategy", 1)  # dual simplex, as scipy's "highs" runs it
-        # Presolve took about 3/4 of each run's time on these few rows and columns; without
-        # it, reduced costs of ~1e-7 (pu per kW) must still count as improving.
-        h.setOptionValue("presolve", "off")
-        h.setOptionValue("dual_feasibility_tolerance", 1e-10)
+        h = _highs()
         lo, hi = limits.box()
         n_cols = m + 1 + n
         col_lo = np.concatenate([lo, np.zeros(1 + n)])
@@ -211,12 +231,21 @@ class HourLP:
         self.cap_row = 0
         self.fixed_a, self.fixed_b = _polygon_rows(limits, n_cols)
         self.left_out = np.ones(len(self.fixed_b), dtype=bool)
+        self._left_out_rows()
         #: Per model row: -1 the cap, -2 a linearisation row, k >= 0 fixed row k.
         self.rows: list[int] = [-1]
         self.excess: dict[int, int] = {}  # node -> its o column
         #: Nodes whose cap row some iterate needed (they start in the next iterates' model).
         self.watched: set[int] = set()
         self.highs = h
+
+    def __enter__(self) -> HourLP:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        """Give the solver back for the next LP (this one is not used again)."""
+        _IDLE_SOLVERS.append(self.highs)
+        del self.highs
 
     def _excess_columns(self, near: np.ndarray) -> np.ndarray:
         h = self.highs
@@ -258,16 +287,21 @@ class HourLP:
         self.watched.update(nodes.tolist())
         self.in_block[nodes] = True
 
+    def _left_out_rows(self) -> None:
+        """The fixed rows not in the model yet (indices, rows, bounds), kept between checks."""
+        self._out = np.flatnonzero(self.left_out)
+        self._out_a, self._out_b = self.fixed_a[self._out], self.fixed_b[self._out] + 1e-9
+
     def _add_broken(self, sol: np.ndarray) -> bool:
         """Add the left-out rows that ``sol`` violates; False when it violates none."""
         h, m, n = self.highs, self.m, self.n
-        out = np.flatnonzero(self.left_out)
-        broken = out[self.fixed_a[out] @ sol[: m + 1 + n] > self.fixed_b[out] + 1e-9]
+        broken = self._out[self._out_a @ sol[: m + 1 + n] > self._out_b]
         if len(broken):
             a, b = self.fixed_a[broken], self.fixed_b[broken]
             h.addRows(len(b), np.full(len(b), -INF), b, *_csr(a))
             self.left_out[broken] = False
             self.rows += broken.tolist()
+            self._left_out_rows()
         jac, v, x, _, v_cap = self._model
         pending = self.near[~self.in_block[self.near]]
         over = pending[v[pending] + jac[pending] @ (sol[:m] - x) > v_cap[pending] + 1e-9]

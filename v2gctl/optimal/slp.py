@@ -286,6 +286,9 @@ class HourLP:
         self._linearisation(lin, rhs, replace=replace)
         self.watched.update(nodes.tolist())
         self.in_block[nodes] = True
+        pending = self.near[~self.in_block[self.near]]
+        #: The near nodes without a row yet, with their model's terms (for each check).
+        self._pending = (pending, v[pending], jac[pending], v_cap[pending] + 1e-9)
 
     def _left_out_rows(self) -> None:
         """The fixed rows not in the model yet (indices, rows, bounds), kept between checks."""
@@ -302,9 +305,10 @@ class HourLP:
             self.left_out[broken] = False
             self.rows += broken.tolist()
             self._left_out_rows()
-        jac, v, x, _, v_cap = self._model
-        pending = self.near[~self.in_block[self.near]]
-        over = pending[v[pending] + jac[pending] @ (sol[:m] - x) > v_cap[pending] + 1e-9]
+        pending, v_near, jac_near, cap_near = self._pending
+        if not len(pending):
+            return bool(len(broken))
+        over = pending[v_near + jac_near @ (sol[:m] - self._model[2]) > cap_near]
         if len(over):
             self._cap_rows(over, replace=False)
         return bool(len(broken) or len(over))

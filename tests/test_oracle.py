@@ -137,3 +137,32 @@ def test_compare_notes_each_gap_to_the_oracle():
         "Droop (no EV): +2 violation h, Min -0.0003 pu vs the oracle "
         "(best possible: 3 h, Min 0.9449)"
     ]
+
+
+def test_no_hour_to_charge_means_the_charging_plan_is_the_same_day():
+    """The oracle skips its charging planner when no active hour is in the band without the
+    hubs (``may_charge``): planned anyway, on a fresh engine, it gives the very same day;
+    on a day with such hours it does charge."""
+    from v2gctl.optimal.forecast import planning_engine
+    from v2gctl.optimal.plan import DayPlanner
+    from v2gctl.supply import make_supply
+
+    plans = {}
+    for profile in ("aggressive", "mild"):
+        sim = DaySimulator(Scenario(profile=profile, ev_constraints=True))
+        ctx = sim.context()
+        for charge in (False, True):
+            planner = DayPlanner(
+                planning_engine(ctx),
+                sim.profile,
+                sim.p_max,
+                sim.q_max,
+                lambda ctx=ctx: make_supply(ctx.hubs, ctx.fleet, seed=0),
+                charge=charge,
+            )
+            plans[profile, charge] = (planner.may_charge(), planner.plan())
+    may, charged = plans["aggressive", True]
+    assert not may
+    assert np.array_equal(charged.x, plans["aggressive", False][1].x)
+    may, charged = plans["mild", True]
+    assert may and (charged.x[:, 0] < 0).any()

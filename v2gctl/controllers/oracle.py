@@ -137,6 +137,7 @@ class Oracle(Controller):
 
             self._engine = planning_engine(self.context)
             self._sensitivities = SensitivityCache()
+            self._solved: dict = {}  # the two planners of a day meet many of the same hours
         return DayPlanner(
             self._engine,
             self.day(seed),
@@ -149,6 +150,7 @@ class Oracle(Controller):
             objective=self.objective,
             charge=charge,
             sensitivities=self._sensitivities,
+            solved=self._solved,
         )
 
     def _best_plan(self, seed: int) -> Any:
@@ -156,7 +158,10 @@ class Oracle(Controller):
         plan = self.planner(seed).plan()
         if not (self.charge and self.context.ev_constraints):
             return plan
-        charged = self.planner(seed, charge=True).plan()
+        charging = self.planner(seed, charge=True)
+        if not charging.may_charge():  # it would plan the same day again
+            return plan
+        charged = charging.plan()
         hours = list(range(len(plan.means)))
         key = (self.threshold, self.objective, hours)
         return charged if charged.score(*key) <= plan.score(*key) else plan

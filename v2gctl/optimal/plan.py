@@ -151,6 +151,9 @@ class DayPlanner:
             forecast cannot count on the energy its fixed hours were planned to leave).
         sensitivities: the Jacobians measured on ``engine`` (share one between planners on
             the same engine; a new one by default).
+        solved: the hour solutions found on ``engine`` (share one between planners on the
+            same engine, as :meth:`solve` keys them by everything the SLP reads; a new one by
+            default).
     """
 
     def __init__(
@@ -172,6 +175,7 @@ class DayPlanner:
         level_steps: int = LEVEL_STEPS,
         protect_fixed: bool = False,
         sensitivities: SensitivityCache | None = None,
+        solved: dict[tuple, np.ndarray] | None = None,
     ) -> None:
         self.engine = engine
         self.profile = profile
@@ -187,7 +191,7 @@ class DayPlanner:
         self._warm: dict[int, np.ndarray] = {}
         # The day is replayed many times: an hour often meets the same limits, target and
         # warm start again, and the SLP is deterministic in them.
-        self._solved: dict[tuple, np.ndarray] = {}
+        self._solved: dict[tuple, np.ndarray] = {} if solved is None else solved
         self.sensitivities = SensitivityCache() if sensitivities is None else sensitivities
         self.simulations = 0
 
@@ -213,7 +217,8 @@ class DayPlanner:
         an hour met again with the same λ, limits, target and warm start is not re-solved."""
         lam = float(self.profile.load_multiplier[hour])
         warm = self._warm.get(hour)
-        key = (hour, lam, target, _limits_key(limits), None if warm is None else warm.tobytes())
+        warm_key = None if warm is None else warm.tobytes()
+        key = (hour, lam, target, self.v_max, _limits_key(limits), warm_key)
         x = self._solved.get(key)
         if x is None:
             x = self._solve(hour, limits, target, warm)
@@ -301,6 +306,11 @@ class DayPlanner:
             supply.commit(dispatch, 1.0)
         plan.cost_kwh = float(supply.summary().get("energy_discharged_kwh", 0.0))
         return plan
+
+    def may_charge(self) -> bool:
+        """Whether any active hour is in the band without the hubs, so that ``charge`` can
+        change the plan (else a charging planner replays this one's day)."""
+        return any(self._in_band(h, self.target) for h in self.active)
 
     def _in_band(self, hour: int, floor: float) -> bool:
         """Whether the hour's idle mean is above ``floor`` (with room to charge)."""

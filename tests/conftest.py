@@ -88,3 +88,21 @@ def train_twice(tmp_path):
         return weights
 
     return run
+
+
+@pytest.fixture
+def fresh_planner():
+    """``make(sim, **options)``: a DayPlanner of ``sim``'s day on its own, freshly compiled
+    engine, with the scenario's fleet at seed 0 (two of them solve alike, bit for bit)."""
+    from v2gctl.optimal.forecast import planning_engine
+    from v2gctl.optimal.plan import DayPlanner
+    from v2gctl.supply import make_supply
+
+    def make(sim, **options):
+        ctx = sim.context()
+        supply = lambda: make_supply(ctx.hubs, ctx.fleet, seed=0)  # noqa: E731
+        return DayPlanner(
+            planning_engine(ctx), sim.profile, sim.p_max, sim.q_max, supply, **options
+        )
+
+    return make

@@ -255,26 +255,17 @@ def test_the_oracle_charging_is_no_worse_than_without_and_than_mpc():
 
 
 @pytest.mark.parametrize("profile", ["mild", "aggressive"])
-def test_the_greedy_stops_early_without_changing_the_first_hour(profile):
+def test_the_greedy_stops_early_without_changing_the_first_hour(profile, fresh_planner):
     """mpc uses only the first hour of each plan: a planner that stops the greedy once that
     hour cannot change (``first_hour_only``) gives it exactly the setpoints of the whole
     plan, in fewer simulated days."""
-    from v2gctl.optimal.forecast import planning_engine
-    from v2gctl.optimal.plan import DayPlanner
-    from v2gctl.supply import make_supply
-
     sim = DaySimulator(Scenario(profile=profile, hubs=("890", "844")))
-    ctx = sim.context()
     saved = 0
     for first in (6, 12, 17, 20):
         got = []
         for only in (True, False):
-            planner = DayPlanner(
-                planning_engine(ctx),
-                sim.profile,
-                sim.p_max,
-                sim.q_max,
-                lambda: make_supply(ctx.hubs, ctx.fleet, seed=0),
+            planner = fresh_planner(
+                sim,
                 objective="hours",
                 charge=True,
                 first_hour=first,

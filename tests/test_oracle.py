@@ -139,27 +139,15 @@ def test_compare_notes_each_gap_to_the_oracle():
     ]
 
 
-def test_no_hour_to_charge_means_the_charging_plan_is_the_same_day():
+def test_no_hour_to_charge_means_the_charging_plan_is_the_same_day(fresh_planner):
     """The oracle skips its charging planner when no active hour is in the band without the
     hubs (``may_charge``): planned anyway, on a fresh engine, it gives the very same day;
     on a day with such hours it does charge."""
-    from v2gctl.optimal.forecast import planning_engine
-    from v2gctl.optimal.plan import DayPlanner
-    from v2gctl.supply import make_supply
-
     plans = {}
     for profile in ("aggressive", "mild"):
         sim = DaySimulator(Scenario(profile=profile, ev_constraints=True))
-        ctx = sim.context()
         for charge in (False, True):
-            planner = DayPlanner(
-                planning_engine(ctx),
-                sim.profile,
-                sim.p_max,
-                sim.q_max,
-                lambda ctx=ctx: make_supply(ctx.hubs, ctx.fleet, seed=0),
-                charge=charge,
-            )
+            planner = fresh_planner(sim, charge=charge)
             plans[profile, charge] = (planner.may_charge(), planner.plan())
     may, charged = plans["aggressive", True]
     assert not may

@@ -137,3 +137,20 @@ def test_compare_notes_each_gap_to_the_oracle():
         "Droop (no EV): +2 violation h, Min -0.0003 pu vs the oracle "
         "(best possible: 3 h, Min 0.9449)"
     ]
+
+
+def test_no_hour_to_charge_means_the_charging_plan_is_the_same_day(fresh_planner):
+    """The oracle skips its charging planner when no active hour is in the band without the
+    hubs (``may_charge``): planned anyway, on a fresh engine, it gives the very same day;
+    on a day with such hours it does charge."""
+    plans = {}
+    for profile in ("aggressive", "mild"):
+        sim = DaySimulator(Scenario(profile=profile, ev_constraints=True))
+        for charge in (False, True):
+            planner = fresh_planner(sim, charge=charge)
+            plans[profile, charge] = (planner.may_charge(), planner.plan())
+    may, charged = plans["aggressive", True]
+    assert not may
+    assert np.array_equal(charged.x, plans["aggressive", False][1].x)
+    may, charged = plans["mild", True]
+    assert may and (charged.x[:, 0] < 0).any()

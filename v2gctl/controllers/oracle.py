@@ -12,7 +12,8 @@ is spent where it removes the most violation hours, and what is left lifts the w
 
 It may charge the EVs (``charge=yes``, the default) in hours that are in the band without the
 hubs, keeping them there: the day is planned with and without charging and the better plan
-kept, so charging never costs a violation hour.
+kept, so charging never costs a violation hour (once, on a day with no such hour: both plans
+would be the same; the two planners share what they solve).
 
 With forecast error (``--load-noise``, ``--participation-noise``) the oracle plans the day
 that actually happens: it alone reads ``context.extras["actual_day"]`` (seed -> the actual
@@ -137,6 +138,7 @@ class Oracle(Controller):
 
             self._engine = planning_engine(self.context)
             self._sensitivities = SensitivityCache()
+            self._solved: dict = {}  # the two planners of a day meet many of the same hours
         return DayPlanner(
             self._engine,
             self.day(seed),
@@ -149,6 +151,7 @@ class Oracle(Controller):
             objective=self.objective,
             charge=charge,
             sensitivities=self._sensitivities,
+            solved=self._solved,
         )
 
     def _best_plan(self, seed: int) -> Any:
@@ -156,7 +159,10 @@ class Oracle(Controller):
         plan = self.planner(seed).plan()
         if not (self.charge and self.context.ev_constraints):
             return plan
-        charged = self.planner(seed, charge=True).plan()
+        charging = self.planner(seed, charge=True)
+        if not charging.may_charge():  # it would plan the same day again
+            return plan
+        charged = charging.plan()
         hours = list(range(len(plan.means)))
         key = (self.threshold, self.objective, hours)
         return charged if charged.score(*key) <= plan.score(*key) else plan

@@ -45,7 +45,7 @@ import numpy as np
 
 from v2gctl.engine import FeederEngine
 from v2gctl.optimal.sensitivity import SensitivityCache, solve_at
-from v2gctl.optimal.slp import POLYGON, HourLimits, solve_hour
+from v2gctl.optimal.slp import POLYGON, HourLimits, mean, solve_hour
 from v2gctl.profiles import DayProfile
 from v2gctl.supply import HubSupply
 
@@ -151,6 +151,9 @@ class DayPlanner:
             forecast cannot count on the energy its fixed hours were planned to leave).
         sensitivities: the Jacobians measured on ``engine`` (share one between planners on
             the same engine; a new one by default).
+        solved: the hour solutions found on ``engine`` (share one between planners on the
+            same engine, as :meth:`solve` keys them by everything the SLP reads; a new one by
+            default).
     """
 
     def __init__(
@@ -172,6 +175,7 @@ class DayPlanner:
         level_steps: int = LEVEL_STEPS,
         protect_fixed: bool = False,
         sensitivities: SensitivityCache | None = None,
+        solved: dict[tuple, np.ndarray] | None = None,
     ) -> None:
         self.engine = engine
         self.profile = profile
@@ -187,7 +191,7 @@ class DayPlanner:
         self._warm: dict[int, np.ndarray] = {}
         # The day is replayed many times: an hour often meets the same limits, target and
         # warm start again, and the SLP is deterministic in them.
-        self._solved: dict[tuple, np.ndarray] = {}
+        self._solved: dict[tuple, np.ndarray] = {} if solved is None else solved
         self.sensitivities = SensitivityCache() if sensitivities is None else sensitivities
         self.simulations = 0
 
@@ -213,7 +217,8 @@ class DayPlanner:
         an hour met again with the same λ, limits, target and warm start is not re-solved."""
         lam = float(self.profile.load_multiplier[hour])
         warm = self._warm.get(hour)
-        key = (hour, lam, target, _limits_key(limits), None if warm is None else warm.tobytes())
+        warm_key = None if warm is None else warm.tobytes()
+        key = (hour, lam, target, self.v_max, _limits_key(limits), warm_key)
         x = self._solved.get(key)
         if x is None:
             x = self._solve(hour, limits, target, warm)
@@ -293,7 +298,7 @@ class DayPlanner:
             x = np.concatenate([dispatch.p_kw, dispatch.q_kvar])
             plan.x[hour] = x
             self.engine.set_load_multiplier(lam)
-            plan.means[hour] = float(solve_at(self.engine, x).mean())
+            plan.means[hour] = mean(solve_at(self.engine, x))
             if hour in need and plan.means[hour] < self.threshold + FIXED_SLACK:
                 return None
             if at_least is not None and hour in at_least[0] and plan.means[hour] < at_least[1]:
@@ -302,9 +307,14 @@ class DayPlanner:
         plan.cost_kwh = float(supply.summary().get("energy_discharged_kwh", 0.0))
         return plan
 
+    def may_charge(self) -> bool:
+        """Whether any active hour is in the band without the hubs, so that ``charge`` can
+        change the plan (else a charging planner replays this one's day)."""
+        return any(self._in_band(h, self.target) for h in self.active)
+
     def _in_band(self, hour: int, floor: float) -> bool:
         """Whether the hour's idle mean is above ``floor`` (with room to charge)."""
-        return float(self.idle_voltages(hour).mean()) >= floor + 2 * FIXED_SLACK
+        return mean(self.idle_voltages(hour)) >= floor + 2 * FIXED_SLACK
 
     def charge(self, hour: int, supply: HubSupply, floor: float) -> np.ndarray:
         """The hardest charge (kW < 0; no vars) that keeps the hour's mean above ``floor``.
@@ -317,12 +327,12 @@ class DayPlanner:
         if not full.any():
             return np.zeros(2 * n)
         self.engine.set_load_multiplier(float(self.profile.load_multiplier[hour]))
-        m0 = float(self.idle_voltages(hour).mean())
+        m0 = mean(self.idle_voltages(hour))
         want = floor + FIXED_SLACK
         share = 1.0
         for _ in range(CHARGE_STEPS):
             x = np.concatenate([share * full, np.zeros(n)])
-            m = float(solve_at(self.engine, x).mean())
+            m = mean(solve_at(self.engine, x))
             if m >= want:
                 return x
             # Linear in the charge between idle (m0 at 0) and here (m at share).
@@ -363,13 +373,15 @@ class DayPlanner:
 
     def _plan_coupled(self) -> DayPlan:
         """Energy over the day: greedy fixed hours, then a water level (module docstring)."""
-        idle_mean = {h: float(self.idle_voltages(h).mean()) for h in self.active}
+        idle_mean = {h: mean(self.idle_voltages(h)) for h in self.active}
         easy = [h for h in self.active if idle_mean[h] >= self.threshold + FIXED_SLACK]
         hard = sorted((h for h in self.active if h not in easy), key=lambda h: (-idle_mean[h], h))
         fixed: list[int] = []
         plan = self.simulate(dict.fromkeys(easy, self.target))
         assert plan is not None
         for hour in hard:
+            if self._first_hour_settled(hard, fixed, tried=hour):
+                break
             trial = sorted([*fixed, hour])
             targets = dict.fromkeys([*easy, *trial], self.target)
             got = self.simulate(targets, base=plan, start=hour, required=trial)
@@ -385,6 +397,25 @@ class DayPlanner:
                 return plan
             return self._water_level(plan, easy + fixed, rest, self.threshold) if rest else plan
         return self._water_level(plan, easy + fixed, [], self._inactive_floor())
+
+    def _first_hour_settled(self, hard: list[int], fixed: list[int], *, tried: int) -> bool:
+        """Whether the first hour's setpoints are final before ``tried`` is tried
+        (``first_hour_only``): no later greedy step can change them.
+
+        A trial replays the day from its own hour, so after the first hour's trial (or with
+        no trial of it) its setpoints stay as they are; what is left to decide is only
+        whether the water level will lift it, which it does not when the first hour is
+        fixed or easy, nor with ``hour_kwh``, nor (``protect_fixed``) once any later hour
+        is fixed.
+        """
+        if not self.first_hour_only or (self.objective != "hours" and self.hour_kwh is None):
+            return False
+        first = self.first_hour
+        if first not in hard or first in fixed:
+            return True
+        if hard.index(tried) <= hard.index(first):
+            return False  # the first hour's trial is still to come
+        return self.hour_kwh is not None or (self.protect_fixed and bool(fixed))
 
     def _worth(self, got: DayPlan, plan: DayPlan) -> bool:
         """Whether one more fixed hour is worth its extra energy (``hour_kwh``)."""

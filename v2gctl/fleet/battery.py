@@ -95,16 +95,25 @@ class PackModel:
         """
         ocv = self.ocv(soc)
         per_ohm, amps, kilo_ohm, energy, sign = self._row_constants(ocv.shape)
+        # Each step writes into one of two stacked arrays (the same ufuncs on the same
+        # operands, so the same bits): a whole day's hours at once allocates no temporaries.
         # Current: [min(i_rate, (ocv - v_min) / r), min(i_rate, (v_max - ocv) / r)], >= 0.
-        i = ocv * per_ohm + amps
-        i = np.maximum(np.minimum(self._i_rate * soh, i), _ZERO)
+        i = np.multiply(ocv, per_ohm)
+        np.add(i, amps, out=i)
+        np.minimum(self._i_rate * soh, i, out=i)
+        np.maximum(i, _ZERO, out=i)
         # Power at the terminal voltage, kW: [(ocv - i*r) * i, (ocv + i*r) * i] / 1000.
-        p = (ocv * _MILLI + i * kilo_ohm) * i
+        p = np.multiply(i, kilo_ohm)
+        np.add(ocv * _MILLI, p, out=p)
+        np.multiply(p, i, out=p)
         # Energy a whole step may move: [e - e(soc_min), e(soc_max) - e], >= 0.
-        e = np.maximum((stored - k * energy) * sign, _ZERO)
+        e = np.multiply(k, energy, out=i)
+        np.subtract(stored, e, out=e)
+        np.multiply(e, sign, out=e)
+        np.maximum(e, _ZERO, out=e)
         if dt_h != 1.0:  # x / 1.0 == x exactly: the usual hour skips the division
-            e = e / dt_h
-        return np.minimum(p, e)
+            np.divide(e, dt_h, out=e)
+        return np.minimum(p, e, out=p)
 
 
 def pack_ocv(cfg: FleetConfig, soc: np.ndarray) -> np.ndarray:

@@ -37,11 +37,29 @@ class FleetSupply:
         self._floor_integral = self.pack.integral(np.full(1, cfg.soc_floor))
         self._no_energy = np.zeros(len(hubs))
         self._no_energy.flags.writeable = False
+        self._met = np.ones(len(hubs))  # rho of a request met in full (read-only: shared)
+        self._met.flags.writeable = False
+        #: Participation rate -> EVs plugged in, and the masks of one ranks array by count
+        #: (see :meth:`_mask`): derived from what never changes, shared with copies.
+        self._counts: dict[float, int] = {}
+        self._masks_for: tuple = (None, {})
         self.reset(seed)
 
     #: What a copy shares: the configuration and models, and the drawn state (replaced,
     #: never changed in place).
-    _SHARED = frozenset({"cfg", "hubs", "pack", "_drawn", "_floor_integral", "_no_energy"})
+    _SHARED = frozenset(
+        {
+            "cfg",
+            "hubs",
+            "pack",
+            "_drawn",
+            "_floor_integral",
+            "_no_energy",
+            "_met",
+            "_counts",
+            "_masks_for",
+        }
+    )
 
     def __deepcopy__(self, memo: dict) -> FleetSupply:
         """An independent copy that shares what never changes: a day planner copies the
@@ -101,7 +119,6 @@ class FleetSupply:
         self._soh_morning = self.soh  # where the hourly SOH losses start
         self.soc_lo = self.soc.copy()
         self.soc_hi = self.soc.copy()
-        self._soc_hi_bound = np.maximum(self.soc, self.cfg.soc_max)
         self._log: list[_Hour] = []
         self._sums_for = -1  # the log length _hourly_energy last summed
         self._n_plugged = -1  # no mask yet (reset draws new ranks, then comes here)
@@ -131,14 +148,31 @@ class FleetSupply:
     def start_hour(self, hour: int, participation: float, dt_h: float) -> None:
         """Plug in this hour's EVs; their capability for ``dt_h`` hours follows when asked."""
         self.active = participation > 0
-        n_plugged = availability.plugged_count(participation, self.cfg.evs_per_hub)
+        n_plugged = self._counts.get(participation)
+        if n_plugged is None:
+            n_plugged = availability.plugged_count(participation, self.cfg.evs_per_hub)
+            self._counts[participation] = n_plugged
         if n_plugged != self._n_plugged:  # else the same EVs as last hour: keep the mask
-            self.plugged = availability.plugged_mask(self.ranks, participation)
-            self._plugged_in = self.plugged.sum(axis=1)
+            self.plugged, self._plugged_in = self._mask(n_plugged)
             self._n_plugged = n_plugged
         # The state arrays are replaced by commit, never changed in place: the hour keeps them.
         self._hour = _Capability(self.soc, self.soh, self.plugged, n_plugged, dt_h)
         self._view: FleetView | None = None  # built when a controller first asks
+
+    def _mask(self, n_plugged: int) -> tuple[np.ndarray, np.ndarray]:
+        """(plugged-in mask, plugged-in count per hub) with the ``n_plugged`` lowest stay
+        ranks plugged in: the same few masks every hour of every day on one draw, so each is
+        built once per ranks array (read-only: hours, days and copies share them)."""
+        ranks, masks = self._masks_for
+        if ranks is not self.ranks:  # a new draw (or a planner's placed state)
+            ranks, masks = self._masks_for = (self.ranks, {})
+        entry = masks.get(n_plugged)
+        if entry is None:
+            plugged = ranks < n_plugged  # availability.plugged_mask's comparison
+            plugged_in = plugged.sum(axis=1)
+            plugged.flags.writeable = plugged_in.flags.writeable = False
+            entry = masks[n_plugged] = (plugged, plugged_in)
+        return entry
 
     def _capability(self, hour: _Capability | None = None) -> _Capability:
         """This hour's capability (or ``hour``'s), computed on first use: a controller that
@@ -230,8 +264,8 @@ class FleetSupply:
 
     def limit(self, p_req_kw: np.ndarray, q_req_kvar: np.ndarray) -> Dispatch:
         if is_idle(p_req_kw, q_req_kvar):  # nothing asked: no capability needed
-            p, q = np.asarray(p_req_kw, dtype=float), np.asarray(q_req_kvar, dtype=float)
-            return Dispatch(p.copy(), q.copy(), np.ones(p.shape))
+            p, q = np.array(p_req_kw, dtype=float), np.array(q_req_kvar, dtype=float)
+            return Dispatch(p, q, self._met if p.shape == self._met.shape else np.ones(p.shape))
         p, q, rho = allocation.hub_dispatch(
             self.cfg,
             p_req_kw,
@@ -291,17 +325,15 @@ class FleetSupply:
         if not v2g:
             soc1 = np.where(self.plugged, soc0, soc1) if self._n_plugged > 0 else soc1
             self.soc_lo = np.minimum(self.soc_lo, soc1)
-            self._soc_hi_bound = np.maximum(soc1, cfg.soc_max)
             return soc1
         # Rounding only: a full-capability step lands on the bound to within 1e-15.
         if self._n_plugged > 0:  # else np.where(self.plugged, bounded, soc1) is soc1
             lo = np.minimum(soc0, cfg.soc_min)
-            bounded = np.minimum(np.maximum(soc1, lo), self._soc_hi_bound)
+            bounded = np.minimum(np.maximum(soc1, lo), np.maximum(soc0, cfg.soc_max))
             soc1 = np.where(self.plugged, bounded, soc1)
         soc1 = np.minimum(soc1, 1.0)
         self.soc_lo = np.minimum(self.soc_lo, soc1)
         self.soc_hi = np.maximum(self.soc_hi, soc1)
-        self._soc_hi_bound = np.maximum(soc1, cfg.soc_max)
         return soc1
 
     def hourly_columns(self) -> dict[str, np.ndarray]:

@@ -130,7 +130,12 @@ class AgeingState:
 
     def soh(self) -> np.ndarray:
         """Remaining capacity fraction, ``1 - q_cal - q_cyc``."""
-        return _ONE - _three_quarters(self.u_cal) - self._q_cyc
+        # _ONE - _three_quarters(u_cal) - q_cyc, each step written into one array.
+        root = np.sqrt(self.u_cal)
+        soh = np.sqrt(root)
+        np.multiply(root, soh, out=soh)
+        np.subtract(_ONE, soh, out=soh)
+        return np.subtract(soh, self._q_cyc, out=soh)
 
     def advance(
         self,
@@ -171,11 +176,13 @@ class AgeingState:
         so only the packs whose mean SOC moved are recomputed (the formula is elementwise).
         """
         last_soc, (last_c, last_step) = self._calendar_for
-        if last_c is c and np.shape(last_soc) == np.shape(soc_mean):
-            moved = np.not_equal(soc_mean, last_soc)  # nan counts as moved
-            if 2 * np.count_nonzero(moved) < moved.size:  # else the whole formula is cheaper
+        if last_c is c and last_soc.shape == soc_mean.shape:
+            # The packs that moved, as flat indices (nan counts as moved): integer take and
+            # put cost a fraction of boolean indexing.
+            moved = np.not_equal(soc_mean, last_soc).ravel().nonzero()[0]
+            if 2 * len(moved) < soc_mean.size:  # else the whole formula is cheaper
                 step = last_step.copy()
-                step[moved] = _calendar_formula(c, soc_mean[moved])
+                step.reshape(-1)[moved] = _calendar_formula(c, soc_mean.reshape(-1)[moved])
                 return step
         return _calendar_formula(c, soc_mean)
 

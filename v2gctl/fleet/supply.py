@@ -22,6 +22,8 @@ from v2gctl.fleet.config import FleetConfig
 from v2gctl.hubs import Hub
 from v2gctl.supply import Dispatch, is_idle
 
+_ZERO = np.array(0.0)
+
 
 class FleetSupply:
     """Hubs limited by their EVs: availability, SOC/SOH-dependent power, the paper's rho."""
@@ -153,25 +155,26 @@ class FleetSupply:
             n_plugged = availability.plugged_count(participation, self.cfg.evs_per_hub)
             self._counts[participation] = n_plugged
         if n_plugged != self._n_plugged:  # else the same EVs as last hour: keep the mask
-            self.plugged, self._plugged_in = self._mask(n_plugged)
+            self.plugged, self._plugged_in, self._absent = self._mask(n_plugged)
             self._n_plugged = n_plugged
         # The state arrays are replaced by commit, never changed in place: the hour keeps them.
         self._hour = _Capability(self.soc, self.soh, self.plugged, n_plugged, dt_h)
         self._view: FleetView | None = None  # built when a controller first asks
 
-    def _mask(self, n_plugged: int) -> tuple[np.ndarray, np.ndarray]:
-        """(plugged-in mask, plugged-in count per hub) with the ``n_plugged`` lowest stay
-        ranks plugged in: the same few masks every hour of every day on one draw, so each is
-        built once per ranks array (read-only: hours, days and copies share them)."""
+    def _mask(self, n_plugged: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(plugged-in mask, plugged-in count per hub, 1.0 where absent and 0.0 where plugged
+        in) with the ``n_plugged`` lowest stay ranks plugged in: the same few masks every hour
+        of every day on one draw, so each is built once per ranks array (read-only: hours,
+        days and copies share them)."""
         ranks, masks = self._masks_for
         if ranks is not self.ranks:  # a new draw (or a planner's placed state)
             ranks, masks = self._masks_for = (self.ranks, {})
         entry = masks.get(n_plugged)
         if entry is None:
             plugged = ranks < n_plugged  # availability.plugged_mask's comparison
-            plugged_in = plugged.sum(axis=1)
-            plugged.flags.writeable = plugged_in.flags.writeable = False
-            entry = masks[n_plugged] = (plugged, plugged_in)
+            entry = masks[n_plugged] = (plugged, plugged.sum(axis=1), (~plugged).astype(float))
+            for array in entry:
+                array.flags.writeable = False
         return entry
 
     def _capability(self, hour: _Capability | None = None) -> _Capability:
@@ -235,9 +238,14 @@ class FleetSupply:
     ) -> np.ndarray:
         """``[discharge, charge]`` per EV, kW, at ``soc``/``soh`` (any leading shape) with
         ``energy`` = (k, stored kWh); 0 where ``plugged`` is False (``None``: every EV is
-        plugged in, and np.where(True, x, 0.0) would be x)."""
+        plugged in, and np.where(True, x, 0.0) would be x).
+
+        ``np.where(plugged, cap, 0.0)`` is ``cap * plugged``, here in place at a fraction of its
+        cost: the capability is finite and never -0.0 (each factor is clipped by
+        ``np.maximum(x, 0.0)``, which gives +0.0 for -0.0), so times 1.0 it is itself and times
+        0.0 it is +0.0."""
         cap = self.pack.capability(soc, soh, *energy, dt_h)
-        return cap if plugged is None else np.where(plugged, cap, 0.0)
+        return cap if plugged is None else np.multiply(cap, plugged, out=cap)
 
     def _energy_of(self, soc: np.ndarray, soh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(k, stored kWh) of packs at ``soc`` and ``soh`` (any shape, elementwise)."""
@@ -265,7 +273,7 @@ class FleetSupply:
     def limit(self, p_req_kw: np.ndarray, q_req_kvar: np.ndarray) -> Dispatch:
         if is_idle(p_req_kw, q_req_kvar):  # nothing asked: no capability needed
             p, q = np.array(p_req_kw, dtype=float), np.array(q_req_kvar, dtype=float)
-            return Dispatch(p, q, self._met if p.shape == self._met.shape else np.ones(p.shape))
+            return _Unasked(p, q, self._met if p.shape == self._met.shape else np.ones(p.shape))
         p, q, rho = allocation.hub_dispatch(
             self.cfg,
             p_req_kw,
@@ -280,27 +288,32 @@ class FleetSupply:
     def commit(self, dispatch: Dispatch, dt_h: float) -> None:
         """Apply a dispatch for ``dt_h`` hours: split it over the EVs, step SOC, age."""
         cfg = self.cfg
-        e_drive = self._driving_kwh(dt_h)
-        if not is_idle(dispatch.p_kw, dispatch.q_kvar):
+        p_hub = self._no_energy  # the formula gives +0.0 for a zero delivery
+        if type(dispatch) is not _Unasked and not is_idle(dispatch.p_kw, dispatch.q_kvar):
             p_hub = allocation.battery_power_kw(cfg, dispatch.p_kw, dispatch.q_kvar)
             p_hub = np.minimum(np.maximum(p_hub, -self.p_ch_avail), self.p_dis_avail)
-        else:  # the formula gives +0.0 for a zero delivery
-            p_hub = self._no_energy
+        e_drive = self._driving_kwh(dt_h)
+        soc0 = soc1 = self.soc
         if p_hub is not self._no_energy and np.count_nonzero(p_hub):
             e_v2g = allocation.split_over_evs(p_hub, self.cap_dis, self.cap_ch, self.soc, self.soh)
             e_v2g *= dt_h
             moved = e_v2g if e_drive is None else e_v2g + e_drive
-        else:  # no V2G energy: e_v2g + e_drive == e_drive (driving energy is never -0.0)
-            e_v2g, moved = None, e_drive
-        soc0 = soc1 = self.soc
-        if moved is not None:  # else no energy moved: SOC stays exactly where it is
-            soc1 = self._soc_step(*self._stored_kwh(), moved, v2g=e_v2g is not None)
-        self.wear.advance(
+            soc1 = self._soc_step(*self._stored_kwh(), moved, v2g=True)
+            soc_mean, throughput = 0.5 * (soc0 + soc1), np.abs(moved)
+        elif e_drive is not None:  # no V2G energy: e_v2g + e_drive would be e_drive
+            e_v2g = None
+            soc1 = self._soc_step(*self._stored_kwh(), e_drive, v2g=False)
+            soc_mean = np.add(soc0, soc1)
+            soc_mean *= 0.5  # 0.5 * (soc0 + soc1)
+            throughput = e_drive  # np.abs(e_drive): driving energy is never negative or -0.0
+        else:  # no energy moved: SOC stays exactly where it is
             # 0.5 * (s + s) is s exactly: an hour that moves nothing ages at the SOC it holds
             # (the same array hour after hour, which the calendar step caches on).
-            soc0 if soc1 is soc0 else 0.5 * (soc0 + soc1),
-            None if moved is None else self.soc_hi - self.soc_lo,
-            None if moved is None else np.abs(moved),
+            e_v2g = soc_mean = throughput = None
+        self.wear.advance(
+            soc0 if soc_mean is None else soc_mean,
+            None if throughput is None else self.soc_hi - self.soc_lo,
+            throughput,
             capacity_kwh=cfg.capacity_kwh,
             dt_h=dt_h,
             t_c=cfg.temperature_c,
@@ -417,8 +430,11 @@ class FleetSupply:
         if not self.active or self.cfg.driving_kw == 0:
             return None
         k, stored = self._stored_kwh()
-        room = np.maximum(stored - k * self._floor_integral, 0.0)
-        return np.where(self.plugged, 0.0, np.minimum(self.cfg.driving_kw * dt_h, room))
+        room = np.subtract(stored, k * self._floor_integral)
+        np.maximum(room, _ZERO, out=room)
+        drive = np.minimum(self.cfg.driving_kw * dt_h, room, out=room)
+        # np.where(plugged, 0.0, drive): drive is finite and >= +0.0, so times 0.0 it is +0.0.
+        return drive if self._n_plugged == 0 else np.multiply(drive, self._absent, out=drive)
 
     def summary(self) -> dict[str, float]:
         """Day totals (battery side): V2G energy out and in, driving, SOC and SOH."""
@@ -434,6 +450,11 @@ class FleetSupply:
             "end_mean_soh": round(_mean(self.soh), 8),
             "evs": int(self.soc.size),
         }
+
+
+class _Unasked(Dispatch):
+    """What :meth:`FleetSupply.limit` gives for a request of nothing: ``commit`` knows from
+    the type that no battery power is asked for (its arrays are never changed)."""
 
 
 class _Hour(NamedTuple):

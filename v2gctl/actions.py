@@ -17,6 +17,7 @@ from v2gctl.errors import PluginError
 #: The clip bounds as 0-d arrays: cheaper than Python floats in ``np.maximum`` (same bits).
 _MINUS_ONE, _ONE = np.array(-1.0), np.array(1.0)
 _FLOAT = np.dtype(float)
+_ONE_F = 1.0
 
 
 class ActionError(PluginError, ValueError):
@@ -35,7 +36,8 @@ def checked_action(action: object, n_hubs: int, *, flat: bool = False) -> np.nda
         # controller): the clip would return a copy of the same values, -0.0 included; a
         # Python comparison of a few floats is far cheaper than the checks and the clip (nan
         # and inf fail it and go on below).
-        inside = all(-1.0 <= x <= 1.0 for x in action.ravel().tolist())  # (min/max skip nan)
+        # |x| <= 1 for each, compared in C: nan and inf fail it (min/max would skip nan).
+        inside = all(map(_ONE_F.__ge__, map(abs, action.ravel().tolist())))
         if inside and _shape_ok(action.shape, n_hubs, flat):
             return action.reshape(n_hubs, 2).copy()
     try:

@@ -404,7 +404,7 @@ class FeederEngine:
         v = self._read_pu()
         # A finite sum proves every entry finite (nan and inf propagate); only an overflow of
         # huge finite values needs the elementwise check.
-        if not (math.isfinite(v.sum()) or np.isfinite(v).all()):
+        if not (math.isfinite(_add(v)) or np.isfinite(v).all()):
             return np.array([])
         return v
 
@@ -459,6 +459,10 @@ class FeederEngine:
             if not self._try_solve() or not self._voltages().size:
                 return False
         return True
+
+
+#: ``ndarray.sum()`` without its Python layer (the same reduction).
+_add = np.add.reduce
 
 
 def _solution_calls(

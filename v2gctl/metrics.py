@@ -9,6 +9,7 @@ feeders every figure can instead be taken over the primary nodes alone
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -65,38 +66,54 @@ def day_metrics(
     row-major order as ``np.argmax`` of the whole matrix finds it, is the first hour whose
     worst node deviates most), so the matrix is reduced once.
     """
+    # The reductions are called as the ufuncs' reduce: ``x.sum()``, ``x.mean()``, ``x.min()``
+    # and ``x.max()`` are these (the mean divided by the count) behind a Python layer that
+    # costs as much as the work on a day's matrix.
     v = np.asarray(voltages, dtype=float)
     deviation = np.maximum(V_MIN - v, v - V_MAX)
     worst = np.argmax(deviation, axis=1)
-    below, above = (v < V_MIN).sum(axis=1), (v > V_MAX).sum(axis=1)
-    hourly_mean, hourly_min, hourly_max = v.mean(axis=1), v.min(axis=1), v.max(axis=1)
+    below, above = _add(v < V_MIN, axis=1), _add(v > V_MAX, axis=1)
+    hourly_mean = _add(v, axis=1) / v.shape[1]
+    hourly_min, hourly_max = _min(v, axis=1), _max(v, axis=1)
     hourly = {
         "feeder_mean_pu": hourly_mean,
         "node_min_pu": hourly_min,
         "node_max_pu": hourly_max,
         "nodes_below": below,
         "nodes_above": above,
-        "worst_node": np.asarray(node_names, dtype=object)[worst],
+        "worst_node": _object_array(tuple(node_names))[worst],
     }
-    hour = int(np.argmax(deviation[np.arange(len(v)), worst]))
+    # The deviation at each hour's worst node is the hour's largest deviation.
+    hour = int(np.argmax(_max(deviation, axis=1)))
     node = int(worst[hour])
     outside = below + above  # a node cannot be both below V_MIN and above V_MAX
     summary = {
-        "mean": round(float(hourly_mean.sum() / hourly_mean.size), 6),  # hourly_mean.mean()
-        "min": round(float(hourly_mean.min()), 6),
-        "max": round(float(hourly_mean.max()), 6),
-        "violation_hours": int((hourly_mean < V_MIN).sum()),
-        "node_min_pu": round(float(hourly_min.min()), 6),
-        "node_max_pu": round(float(hourly_max.max()), 6),
-        "node_hours_outside": int(outside.sum()),
+        "mean": round(float(_add(hourly_mean) / hourly_mean.size), 6),  # hourly_mean.mean()
+        "min": round(float(_min(hourly_mean)), 6),
+        "max": round(float(_max(hourly_mean)), 6),
+        "violation_hours": int(np.count_nonzero(hourly_mean < V_MIN)),
+        "node_min_pu": round(float(_min(hourly_min)), 6),
+        "node_max_pu": round(float(_max(hourly_max)), 6),
+        "node_hours_outside": int(_add(outside)),
         "hours_with_node_outside": int(np.count_nonzero(outside)),
         "worst_node": str(node_names[node]),
         "worst_bus": str(node_names[node]).split(".")[0],
         "worst_hour": hour,
         "worst_node_pu": round(float(v[hour, node]), 6),
-        "collapse_hours": int((hourly_min < COLLAPSE_PU).sum()),
+        "collapse_hours": int(np.count_nonzero(hourly_min < COLLAPSE_PU)),
     }
     return hourly, summary
+
+
+_add, _min, _max = np.add.reduce, np.minimum.reduce, np.maximum.reduce
+
+
+@functools.lru_cache(maxsize=16)
+def _object_array(names: tuple[str, ...]) -> np.ndarray:
+    """The node names as an object array (read-only: the days of a feeder share it)."""
+    array = np.asarray(names, dtype=object)
+    array.flags.writeable = False
+    return array
 
 
 def collapse_warning(

@@ -42,7 +42,7 @@ def read_only(values: object) -> np.ndarray:
     """A read-only view of ``values``: arrays shared with controllers cannot be edited in place
     (the owner keeps its own writable array)."""
     view = np.asarray(values).view()
-    view.flags.writeable = False
+    view.setflags(write=False)  # flags.writeable = False, without building a flags object
     return view
 
 

@@ -25,6 +25,10 @@ class Dispatch:
     #: The paper's scaling factor rho in [0, 1] (1 = the request is met).
     rho: np.ndarray
 
+    def __init__(self, p_kw: np.ndarray, q_kvar: np.ndarray, rho: np.ndarray) -> None:
+        # The dataclass's __init__, writing the instance dict at once (one per solve).
+        self.__dict__.update(p_kw=p_kw, q_kvar=q_kvar, rho=rho)
+
 
 class HubSupply(Protocol):
     """The interface the day simulation uses; see :class:`RatedSupply`."""

@@ -159,8 +159,27 @@ class Observation:
     #: 0 for the first call in an hour, then 1, 2, ... for closed-loop re-evaluations.
     iteration: int = 0
 
-    def __post_init__(self) -> None:
-        _freeze(self, "node_voltages_pu", "hub_voltages_pu")
+    def __init__(
+        self,
+        hour: int,
+        load_multiplier: float,
+        node_voltages_pu: np.ndarray,
+        hub_voltages_pu: np.ndarray,
+        fleet: FleetView | None = None,
+        iteration: int = 0,
+    ) -> None:
+        """The dataclass's ``__init__`` (the arrays as read-only views, as :func:`_freeze`
+        makes them), writing the instance dict at once: the simulator builds one per control
+        step, and a frozen dataclass's per-field ``object.__setattr__`` cost more than the
+        rest of the step's bookkeeping."""
+        self.__dict__.update(
+            hour=hour,
+            load_multiplier=load_multiplier,
+            node_voltages_pu=None if node_voltages_pu is None else read_only(node_voltages_pu),
+            hub_voltages_pu=None if hub_voltages_pu is None else read_only(hub_voltages_pu),
+            fleet=fleet,
+            iteration=iteration,
+        )
 
 
 class Controller(abc.ABC):

@@ -27,7 +27,8 @@ class Dispatch:
 
     def __init__(self, p_kw: np.ndarray, q_kvar: np.ndarray, rho: np.ndarray) -> None:
         # The dataclass's __init__, writing the instance dict at once (one per solve).
-        self.__dict__.update(p_kw=p_kw, q_kvar=q_kvar, rho=rho)
+        fields = self.__dict__
+        fields["p_kw"], fields["q_kvar"], fields["rho"] = p_kw, q_kvar, rho
 
 
 class HubSupply(Protocol):
@@ -84,7 +85,8 @@ class RatedSupply:
         return None
 
     def limit(self, p_req_kw: np.ndarray, q_req_kvar: np.ndarray) -> Dispatch:
-        if is_idle(p_req_kw, q_req_kvar):  # clipping would keep the zeros (and their signs)
+        # is_idle, inline (a call per solve): clipping would keep the zeros (and their signs).
+        if not (np.count_nonzero(p_req_kw) or np.count_nonzero(q_req_kvar)):
             return Dispatch(
                 np.array(p_req_kw, dtype=float), np.array(q_req_kvar, dtype=float), self._met
             )

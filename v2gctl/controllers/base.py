@@ -172,14 +172,15 @@ class Observation:
         makes them), writing the instance dict at once: the simulator builds one per control
         step, and a frozen dataclass's per-field ``object.__setattr__`` cost more than the
         rest of the step's bookkeeping."""
-        self.__dict__.update(
-            hour=hour,
-            load_multiplier=load_multiplier,
-            node_voltages_pu=None if node_voltages_pu is None else read_only(node_voltages_pu),
-            hub_voltages_pu=None if hub_voltages_pu is None else read_only(hub_voltages_pu),
-            fleet=fleet,
-            iteration=iteration,
+        fields = self.__dict__
+        fields["hour"] = hour
+        fields["load_multiplier"] = load_multiplier
+        fields["node_voltages_pu"] = (
+            None if node_voltages_pu is None else read_only(node_voltages_pu)
         )
+        fields["hub_voltages_pu"] = None if hub_voltages_pu is None else read_only(hub_voltages_pu)
+        fields["fleet"] = fleet
+        fields["iteration"] = iteration
 
 
 class Controller(abc.ABC):

@@ -160,7 +160,7 @@ class AgeingState:
             step = (c, self._calendar_step(c, soc_mean))
             self._calendar_for = (soc_mean, step)
         self.u_cal = self.u_cal + step[1]
-        if throughput_kwh is not None:
+        if throughput_kwh is not None and not _moves_no_charge(soc_mean, dod, throughput_kwh):
             # Cycle: beta**2 * Ah of the reference cell (the EV's equivalent full cycles).
             dv = c.cyc_slope * soc_mean + c.cyc_offset  # V - CYC_V0
             beta = _CYC_A * (dv * dv) + _CYC_C + _CYC_DOD * np.asarray(dod)
@@ -185,6 +185,25 @@ class AgeingState:
                 step.reshape(-1)[moved] = _calendar_formula(c, soc_mean.reshape(-1)[moved])
                 return step
         return _calendar_formula(c, soc_mean)
+
+
+def _moves_no_charge(soc_mean: np.ndarray, dod: np.ndarray, throughput_kwh: np.ndarray) -> bool:
+    """Whether no pack moves charge and the cycle step is therefore zero: ``u + beta**2 * 0``
+    is ``u`` exactly (``u >= +0.0``) wherever ``beta**2`` is finite, which bounded SOCs and
+    depths guarantee (|beta| grows as soc**2; nan fails the bounds). In the afternoon the
+    absent EVs sit at their driving floor and nobody moves energy."""
+    if np.count_nonzero(throughput_kwh):
+        return False
+    # (An empty array gives inf > -inf here: no claim, the step runs as written.)
+    for x in (soc_mean, dod):
+        if not -_BOUND < _min(x, None, initial=np.inf) <= _max(x, None, initial=-np.inf) < _BOUND:
+            return False
+    return True
+
+
+#: Bounds on |SOC| and |DoD| under which beta**2 stays finite (it overflows past ~1e77).
+_BOUND = 1e50
+_min, _max = np.minimum.reduce, np.maximum.reduce
 
 
 def _calendar_formula(c: _StepConstants, soc_mean: np.ndarray) -> np.ndarray:

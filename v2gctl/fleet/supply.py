@@ -155,24 +155,31 @@ class FleetSupply:
             n_plugged = availability.plugged_count(participation, self.cfg.evs_per_hub)
             self._counts[participation] = n_plugged
         if n_plugged != self._n_plugged:  # else the same EVs as last hour: keep the mask
-            self.plugged, self._plugged_in, self._absent = self._mask(n_plugged)
+            self.plugged, self._plugged_in, self._absent, self._away = self._mask(n_plugged)
             self._n_plugged = n_plugged
         # The state arrays are replaced by commit, never changed in place: the hour keeps them.
         self._hour = _Capability(self.soc, self.soh, self.plugged, n_plugged, dt_h)
         self._view: FleetView | None = None  # built when a controller first asks
 
-    def _mask(self, n_plugged: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _mask(self, n_plugged: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(plugged-in mask, plugged-in count per hub, 1.0 where absent and 0.0 where plugged
-        in) with the ``n_plugged`` lowest stay ranks plugged in: the same few masks every hour
-        of every day on one draw, so each is built once per ranks array (read-only: hours,
-        days and copies share them)."""
+        in, the absent EVs' flat indices) with the ``n_plugged`` lowest stay ranks plugged in:
+        the same few masks every hour of every day on one draw, so each is built once per
+        ranks array (read-only: hours, days and copies share them)."""
         ranks, masks = self._masks_for
         if ranks is not self.ranks:  # a new draw (or a planner's placed state)
             ranks, masks = self._masks_for = (self.ranks, {})
         entry = masks.get(n_plugged)
         if entry is None:
             plugged = ranks < n_plugged  # availability.plugged_mask's comparison
-            entry = masks[n_plugged] = (plugged, plugged.sum(axis=1), (~plugged).astype(float))
+            absent = ~plugged
+            entry = (
+                plugged,
+                plugged.sum(axis=1),
+                absent.astype(float),
+                absent.ravel().nonzero()[0],
+            )
+            masks[n_plugged] = entry
             for array in entry:
                 array.flags.writeable = False
         return entry
@@ -292,24 +299,24 @@ class FleetSupply:
         if type(dispatch) is not _Unasked and not is_idle(dispatch.p_kw, dispatch.q_kvar):
             p_hub = allocation.battery_power_kw(cfg, dispatch.p_kw, dispatch.q_kvar)
             p_hub = np.minimum(np.maximum(p_hub, -self.p_ch_avail), self.p_dis_avail)
-        e_drive = self._driving_kwh(dt_h)
         soc0 = soc1 = self.soc
         if p_hub is not self._no_energy and np.count_nonzero(p_hub):
+            e_drive = self._driving_kwh(dt_h)
             e_v2g = allocation.split_over_evs(p_hub, self.cap_dis, self.cap_ch, self.soc, self.soh)
             e_v2g *= dt_h
             moved = e_v2g if e_drive is None else e_v2g + e_drive
             soc1 = self._soc_step(*self._stored_kwh(), moved, v2g=True)
             soc_mean, throughput = 0.5 * (soc0 + soc1), np.abs(moved)
-        elif e_drive is not None:  # no V2G energy: e_v2g + e_drive would be e_drive
+        elif self.active and cfg.driving_kw != 0:  # no V2G energy: e_v2g + e_drive is e_drive
             e_v2g = None
-            soc1 = self._soc_step(*self._stored_kwh(), e_drive, v2g=False)
+            e_drive, soc1 = self._drive(dt_h)
             soc_mean = np.add(soc0, soc1)
             soc_mean *= 0.5  # 0.5 * (soc0 + soc1)
             throughput = e_drive  # np.abs(e_drive): driving energy is never negative or -0.0
         else:  # no energy moved: SOC stays exactly where it is
             # 0.5 * (s + s) is s exactly: an hour that moves nothing ages at the SOC it holds
             # (the same array hour after hour, which the calendar step caches on).
-            e_v2g = soc_mean = throughput = None
+            e_v2g = e_drive = soc_mean = throughput = None
         self.wear.advance(
             soc0 if soc_mean is None else soc_mean,
             None if throughput is None else self.soc_hi - self.soc_lo,
@@ -324,6 +331,25 @@ class FleetSupply:
             _Hour(dispatch, p_hub, e_v2g, e_drive, soc1, self.soh, self.plugged,
                   self._plugged_in, self._hour)
         )  # fmt: skip
+
+    def _drive(self, dt_h: float) -> tuple[np.ndarray, np.ndarray]:
+        """(driving energy, SOC after it) of an hour without V2G energy, in which only the
+        absent EVs move: computed for them alone (the formulas are elementwise), the
+        plugged-in EVs' energy +0.0 and SOC kept exactly (as :meth:`_soc_step` keeps them)."""
+        if self._n_plugged == 0:  # everybody is away: the whole arrays
+            e_drive = self._driving_kwh(dt_h)
+            return e_drive, self._soc_step(*self._stored_kwh(), e_drive, v2g=False)
+        pack, soc0, away = self.pack, self.soc, self._away
+        soc = soc0.take(away)
+        k = pack.k(self.soh.take(away))
+        stored = k * pack.integral(soc)
+        drive = self._drive_energy(k, stored, dt_h)
+        e_drive = np.zeros(soc0.shape)
+        e_drive.put(away, drive)
+        soc1 = soc0.copy()
+        soc1.put(away, pack.soc_at(k, np.maximum(stored - drive, 0.0)))
+        self.soc_lo = np.minimum(self.soc_lo, soc1)
+        return e_drive, soc1
 
     def _soc_step(
         self, k: np.ndarray, stored: np.ndarray, moved: np.ndarray, *, v2g: bool
@@ -358,17 +384,18 @@ class FleetSupply:
         log, n_ev = self._log, self.cfg.evs_per_hub
         if not log:
             return {key: np.zeros((0, len(self.hubs))) for key in HOURLY_COLUMNS}
-        soc = np.array([h.soc for h in log])
+        # The state before the first hour and after each: row h is hour h's start.
+        soc = np.array([log[0].capability.soc] + [h.soc for h in log])
         soh = np.array([self._soh_morning] + [h.soh for h in log])
         plugged = np.array([h.plugged for h in log])
         n_plugged = np.array([h.plugged_in for h in log])
         out, into, drive = self._hourly_energy()
-        avail = self._hourly_avail()
+        avail = self._hourly_avail(soc, soh, plugged)
         return {
             "rho": np.array([h.dispatch.rho for h in log]),
             "ev_plugged": n_plugged,
-            "fleet_mean_soc": soc.sum(axis=2) / n_ev,
-            "plugged_mean_soc": _masked_mean(soc, plugged, n_plugged),
+            "fleet_mean_soc": soc[1:].sum(axis=2) / n_ev,
+            "plugged_mean_soc": _masked_mean(soc[1:], plugged, n_plugged),
             "p_avail_kw": avail[:, 0],
             "p_charge_avail_kw": avail[:, 1],
             "p_sup_kw": np.array([h.dispatch.p_kw for h in log]),
@@ -381,30 +408,54 @@ class FleetSupply:
             "fleet_mean_soh": soh[1:].sum(axis=2) / n_ev,
         }
 
-    def _hourly_avail(self) -> np.ndarray:
+    def _hourly_avail(self, soc: np.ndarray, soh: np.ndarray, plugged: np.ndarray) -> np.ndarray:
         """Per hour ``[discharge, charge]`` capability of each hub, shape ``(hours, 2, n_hubs)``.
 
-        The hours nobody asked about are computed together: the formulas are elementwise,
-        and numpy sums each EV row of the stacked arrays as it sums one hour's.
+        The hours nobody asked about are computed together, a run of consecutive hours
+        (:data:`CAPABILITY_HOURS` at most, whose arrays stay in cache) at a time: the formulas
+        are elementwise, and numpy sums each EV row of the stacked arrays as it sums one
+        hour's. ``soc``, ``soh`` and ``plugged`` are the day's stacks of
+        :meth:`hourly_columns` (row h: hour h's start); an hour whose state is not that row
+        (replaced between a commit and the next hour) is stacked from its own.
         """
-        hours = [h.capability for h in self._log]
-        pending = {}  # dt_h -> the hours not yet computed with EVs plugged in
-        for hour in hours:
+        log, n_ev = self._log, self.cfg.evs_per_hub
+        hours = [h.capability for h in log]
+        rows_hold = all(
+            c.soc is h.soc and c.soh is h.soh for c, h in zip(hours[1:], log, strict=False)
+        ) and (hours[0].soh is self._soh_morning)
+        todo = []  # the hours not yet computed with EVs plugged in
+        for i, hour in enumerate(hours):
             if hour.cap is None:
                 if hour.n_plugged == 0:
                     self._capability(hour)  # zeros
                 else:
-                    pending.setdefault(hour.dt_h, {})[id(hour)] = hour
-        for dt_h, group in pending.items():
-            todo = list(group.values())
-            soc = np.array([h.soc for h in todo])
-            soh = np.array([h.soh for h in todo])
-            partial = any(h.n_plugged < self.cfg.evs_per_hub for h in todo)
-            plugged = np.array([h.plugged for h in todo]) if partial else None
-            cap = self._plugged_capability(soc, soh, self._energy_of(soc, soh), plugged, dt_h)
+                    todo.append(i)
+        start = 0
+        while start < len(todo):
+            # A run of consecutive hours of one step length, at most CAPABILITY_HOURS long.
+            a, dt_h = todo[start], hours[todo[start]].dt_h
+            end = start + 1
+            while (
+                end < len(todo)
+                and end - start < CAPABILITY_HOURS
+                and todo[end] == a + end - start
+                and hours[todo[end]].dt_h == dt_h
+            ):
+                end += 1
+            b = a + end - start
+            run = hours[a:b]
+            if rows_hold:
+                s, h = soc[a:b], soh[a:b]
+            else:
+                s, h = np.array([c.soc for c in run]), np.array([c.soh for c in run])
+            partial = any(c.n_plugged < n_ev for c in run)
+            cap = self._plugged_capability(
+                s, h, self._energy_of(s, h), plugged[a:b] if partial else None, dt_h
+            )
             avail = cap.sum(axis=-1)
-            for i, hour in enumerate(todo):
+            for i, hour in enumerate(run):
                 hour.cap, hour.avail = cap[:, i], avail[:, i]
+            start = end
         return np.array([h.avail for h in hours])
 
     def _hourly_energy(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -429,12 +480,16 @@ class FleetSupply:
         """Energy each absent EV uses on the road this step (``None``: nobody drives)."""
         if not self.active or self.cfg.driving_kw == 0:
             return None
-        k, stored = self._stored_kwh()
-        room = np.subtract(stored, k * self._floor_integral)
-        np.maximum(room, _ZERO, out=room)
-        drive = np.minimum(self.cfg.driving_kw * dt_h, room, out=room)
+        drive = self._drive_energy(*self._stored_kwh(), dt_h)
         # np.where(plugged, 0.0, drive): drive is finite and >= +0.0, so times 0.0 it is +0.0.
         return drive if self._n_plugged == 0 else np.multiply(drive, self._absent, out=drive)
+
+    def _drive_energy(self, k: np.ndarray, stored: np.ndarray, dt_h: float) -> np.ndarray:
+        """What packs with ``k`` storing ``stored`` kWh would use on the road in ``dt_h``
+        hours, down to ``soc_floor`` at most."""
+        room = np.subtract(stored, k * self._floor_integral)
+        np.maximum(room, _ZERO, out=room)
+        return np.minimum(self.cfg.driving_kw * dt_h, room, out=room)
 
     def summary(self) -> dict[str, float]:
         """Day totals (battery side): V2G energy out and in, driving, SOC and SOH."""
@@ -493,6 +548,10 @@ class _Capability:
         self.cap: np.ndarray | None = None
         self.avail: np.ndarray | None = None
 
+
+#: The most hours whose capability :meth:`FleetSupply.hourly_columns` computes in one go: the
+#: stacked arrays of more hours fall out of the cache and cost more per hour than one alone.
+CAPABILITY_HOURS = 8
 
 #: The keys of :meth:`FleetSupply.hourly_columns`, in the order of the results.
 HOURLY_COLUMNS = (

@@ -40,7 +40,12 @@ class FleetSupply:
         self._no_energy = np.zeros(len(hubs))
         self._no_energy.flags.writeable = False
         self._met = np.ones(len(hubs))  # rho of a request met in full (read-only: shared)
-        self._met.flags.writeable = False
+        #: Capability per EV and its per-hub sums with nobody plugged in, and no energy per
+        #: EV (read-only: every such hour shares them).
+        self._no_capability = (np.zeros((2, *self.shape)), np.zeros((2, len(hubs))))
+        self._no_ev_energy = np.zeros(self.shape)
+        for array in (self._met, *self._no_capability, self._no_ev_energy):
+            array.flags.writeable = False
         #: Participation rate -> EVs plugged in, and the masks of one ranks array by count
         #: (see :meth:`_mask`): derived from what never changes, shared with copies.
         self._counts: dict[float, int] = {}
@@ -58,6 +63,8 @@ class FleetSupply:
             "_floor_integral",
             "_no_energy",
             "_met",
+            "_no_capability",
+            "_no_ev_energy",
             "_counts",
             "_masks_for",
         }
@@ -191,14 +198,14 @@ class FleetSupply:
         hour = hour or self._hour
         if hour.cap is None:
             if hour.n_plugged == 0:  # np.where(False, capability, 0.0) is 0.0 whatever it is
-                cap = np.zeros((2, *self.shape))
-            else:
-                current = hour.soc is self.soc and hour.soh is self.soh
-                energy = self._stored_kwh() if current else self._energy_of(hour.soc, hour.soh)
-                partial = hour.n_plugged < self.cfg.evs_per_hub
-                cap = self._plugged_capability(
-                    hour.soc, hour.soh, energy, hour.plugged if partial else None, hour.dt_h
-                )
+                hour.cap, hour.avail = self._no_capability
+                return hour
+            current = hour.soc is self.soc and hour.soh is self.soh
+            energy = self._stored_kwh() if current else self._energy_of(hour.soc, hour.soh)
+            partial = hour.n_plugged < self.cfg.evs_per_hub
+            cap = self._plugged_capability(
+                hour.soc, hour.soh, energy, hour.plugged if partial else None, hour.dt_h
+            )
             hour.cap, hour.avail = cap, cap.sum(axis=2)
         return hour
 
@@ -391,16 +398,18 @@ class FleetSupply:
         n_plugged = np.array([h.plugged_in for h in log])
         out, into, drive = self._hourly_energy()
         avail = self._hourly_avail(soc, soh, plugged)
+        # The four per-hub arrays of every hour in one stack: (hours, 4, n_hubs).
+        hub = np.array([(h.dispatch.rho, h.dispatch.p_kw, h.dispatch.q_kvar, h.p_hub) for h in log])
         return {
-            "rho": np.array([h.dispatch.rho for h in log]),
+            "rho": hub[:, 0],
             "ev_plugged": n_plugged,
             "fleet_mean_soc": soc[1:].sum(axis=2) / n_ev,
             "plugged_mean_soc": _masked_mean(soc[1:], plugged, n_plugged),
             "p_avail_kw": avail[:, 0],
             "p_charge_avail_kw": avail[:, 1],
-            "p_sup_kw": np.array([h.dispatch.p_kw for h in log]),
-            "q_sup_kvar": np.array([h.dispatch.q_kvar for h in log]),
-            "p_battery_kw": np.array([h.p_hub for h in log]),
+            "p_sup_kw": hub[:, 1],
+            "q_sup_kvar": hub[:, 2],
+            "p_battery_kw": hub[:, 3],
             "energy_out_kwh": out,
             "energy_in_kwh": into,
             "driving_kwh": drive,
@@ -464,7 +473,7 @@ class FleetSupply:
         The results and the summary both ask: summed once per committed day.
         """
         if self._sums_for != len(self._log):
-            zero = np.zeros((len(self._log), *self.shape))
+            zero = self._no_ev_energy
             v2g = [h.e_v2g for h in self._log]
             drive = _stacked([h.e_drive for h in self._log], zero).sum(axis=2)
             if all(x is None for x in v2g):  # no V2G all day: np.maximum(-0.0, 0.0) is +0.0
@@ -573,8 +582,10 @@ HOURLY_COLUMNS = (
 
 
 def _stacked(hours: list[np.ndarray | None], zero: np.ndarray) -> np.ndarray:
-    """The hours' per-EV arrays stacked, ``None`` (nothing moved) as zeros."""
-    return np.array([zero[0] if x is None else x for x in hours]) if hours else zero
+    """The hours' per-EV arrays stacked, ``None`` (nothing moved) as ``zero`` (one hour's)."""
+    if not hours:
+        return np.zeros((0, *zero.shape))
+    return np.array([zero if x is None else x for x in hours])
 
 
 def _masked_mean(x: np.ndarray, mask: np.ndarray, n: np.ndarray) -> np.ndarray:

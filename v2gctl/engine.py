@@ -325,6 +325,12 @@ class FeederEngine:
         self._any_setpoint = any(value.ravel().tolist())
 
     @property
+    def hubs_idle(self) -> bool:
+        """Whether every hub's setpoint is zero (either sign): setting zeros changes nothing,
+        and the hubs deliver nothing."""
+        return not self._any_setpoint
+
+    @property
     def hub_buses(self) -> tuple[str, ...]:
         return self._hub_buses
 

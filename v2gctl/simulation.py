@@ -40,6 +40,8 @@ MIN_DAMPING = 1 / 64
 #: numpy combines an array with a 0-d float64 array faster than with a Python float (same
 #: result): the open-loop step uses it every control step.
 _ZERO = np.array(0.0)
+#: ``x.sum()`` without its Python layer (``np.add.reduce(x, None)`` is that sum).
+_add = np.add.reduce
 
 
 @dataclass(frozen=True)
@@ -241,7 +243,8 @@ class DaySimulator:
             supply.start_hour(hour, participation, 1.0)
             dispatch = idle
             try:
-                engine.set_hub_setpoints(zeros, zeros)
+                if not engine.hubs_idle:  # else setting zeros would change nothing
+                    engine.set_hub_setpoints(zeros, zeros)
                 v = engine.solve()
                 if active:
                     v, actions[hour], dispatch, iterations[hour], settled[hour] = (
@@ -252,7 +255,8 @@ class DaySimulator:
             volts[hour] = v
             if active:  # else the hubs idle: their rows keep the zeros they start with
                 setpoints[hour, 0], setpoints[hour, 1] = dispatch.p_kw, dispatch.q_kvar
-                grid[hour] = engine.hub_output()
+                if not engine.hubs_idle:  # else it delivers zeros: the row keeps its zeros
+                    grid[hour] = engine.hub_output()
             np.matmul(self._hub_mean, v, out=hub_v[hour])
             supply.commit(dispatch, 1.0)
             if progress:
@@ -329,14 +333,7 @@ class DaySimulator:
         self, controller: Controller, hour: int, lam: float, v: np.ndarray, iteration: int
     ) -> np.ndarray:
         """The controller's clipped action on the voltages ``v``."""
-        obs = Observation(
-            hour=hour,
-            load_multiplier=lam,
-            node_voltages_pu=v,
-            hub_voltages_pu=self.hub_voltages(v),
-            fleet=self.supply.view(),
-            iteration=iteration,
-        )
+        obs = Observation(hour, lam, v, np.matmul(self._hub_mean, v), self.supply.view(), iteration)
         try:
             action = controller.act(obs)
         except V2GError:
@@ -411,8 +408,8 @@ class DaySimulator:
         summary.update(self.supply.summary())
         grid_p = per_hub["p_grid_kw"]
         # np.maximum(x, 0.0) is np.clip(x, 0, None) (-0.0 -> 0.0 included), but cheaper.
-        summary["grid_energy_injected_kwh"] = round(float(np.maximum(grid_p, 0.0).sum()), 6)
-        summary["grid_energy_absorbed_kwh"] = round(float(np.maximum(-grid_p, 0.0).sum()), 6)
+        summary["grid_energy_injected_kwh"] = round(float(_add(np.maximum(grid_p, 0.0), None)), 6)
+        summary["grid_energy_absorbed_kwh"] = round(float(_add(np.maximum(-grid_p, 0.0), None)), 6)
         summary["unsettled_hours"] = len(settled) - int(np.count_nonzero(settled))
         summary["load_noise"] = self.scenario.load_noise
         summary["participation_noise"] = self.scenario.participation_noise

@@ -130,8 +130,8 @@ class _DeferredFleetView(FleetView):
     def __init__(self, compute: Callable[[], FleetView] | None = None, /, **fields: object) -> None:
         if compute is None:  # fields given (``dataclasses.replace``): a plain view
             FleetView.__init__(self, **fields)  # type: ignore[arg-type]
-        else:  # no fields yet
-            object.__setattr__(self, "_compute", compute)
+        else:  # no fields yet (one a control step: the dict write, not object.__setattr__)
+            self.__dict__["_compute"] = compute
 
     def __getattr__(self, name: str) -> np.ndarray:
         if name not in _FLEET_FIELDS:

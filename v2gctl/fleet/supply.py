@@ -285,7 +285,8 @@ class FleetSupply:
         return self._view
 
     def limit(self, p_req_kw: np.ndarray, q_req_kvar: np.ndarray) -> Dispatch:
-        if is_idle(p_req_kw, q_req_kvar):  # nothing asked: no capability needed
+        # is_idle, inline (a call per solve): nothing asked, no capability needed.
+        if not (np.count_nonzero(p_req_kw) or np.count_nonzero(q_req_kvar)):
             p, q = np.array(p_req_kw, dtype=float), np.array(q_req_kvar, dtype=float)
             return _Unasked(p, q, self._met if p.shape == self._met.shape else np.ones(p.shape))
         p, q, rho = allocation.hub_dispatch(
@@ -547,13 +548,11 @@ class _Capability:
     def __init__(
         self, soc: np.ndarray, soh: np.ndarray, plugged: np.ndarray, n_plugged: int, dt_h: float
     ) -> None:
-        self.soc, self.soh, self.plugged, self.n_plugged, self.dt_h = (
-            soc,
-            soh,
-            plugged,
-            n_plugged,
-            dt_h,
-        )
+        self.soc = soc
+        self.soh = soh
+        self.plugged = plugged
+        self.n_plugged = n_plugged
+        self.dt_h = dt_h
         self.cap: np.ndarray | None = None
         self.avail: np.ndarray | None = None
 

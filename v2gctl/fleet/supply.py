@@ -23,6 +23,8 @@ from v2gctl.hubs import Hub
 from v2gctl.supply import Dispatch, is_idle
 
 _ZERO = np.array(0.0)
+#: ``x.sum(axis)`` without its Python layer (the same reduction), for the day's many sums.
+_add = np.add.reduce
 
 
 class FleetSupply:
@@ -206,7 +208,7 @@ class FleetSupply:
             cap = self._plugged_capability(
                 hour.soc, hour.soh, energy, hour.plugged if partial else None, hour.dt_h
             )
-            hour.cap, hour.avail = cap, cap.sum(axis=2)
+            hour.cap, hour.avail = cap, _add(cap, 2)
         return hour
 
     @property
@@ -404,7 +406,7 @@ class FleetSupply:
         return {
             "rho": hub[:, 0],
             "ev_plugged": n_plugged,
-            "fleet_mean_soc": soc[1:].sum(axis=2) / n_ev,
+            "fleet_mean_soc": _add(soc[1:], 2) / n_ev,
             "plugged_mean_soc": _masked_mean(soc[1:], plugged, n_plugged),
             "p_avail_kw": avail[:, 0],
             "p_charge_avail_kw": avail[:, 1],
@@ -414,8 +416,8 @@ class FleetSupply:
             "energy_out_kwh": out,
             "energy_in_kwh": into,
             "driving_kwh": drive,
-            "soh_loss": (soh[:-1] - soh[1:]).sum(axis=2) / n_ev,
-            "fleet_mean_soh": soh[1:].sum(axis=2) / n_ev,
+            "soh_loss": _add(soh[:-1] - soh[1:], 2) / n_ev,
+            "fleet_mean_soh": _add(soh[1:], 2) / n_ev,
         }
 
     def _hourly_avail(self, soc: np.ndarray, soh: np.ndarray, plugged: np.ndarray) -> np.ndarray:
@@ -462,7 +464,7 @@ class FleetSupply:
             cap = self._plugged_capability(
                 s, h, self._energy_of(s, h), plugged[a:b] if partial else None, dt_h
             )
-            avail = cap.sum(axis=-1)
+            avail = _add(cap, -1)
             for i, hour in enumerate(run):
                 hour.cap, hour.avail = cap[:, i], avail[:, i]
             start = end
@@ -476,12 +478,12 @@ class FleetSupply:
         if self._sums_for != len(self._log):
             zero = self._no_ev_energy
             v2g = [h.e_v2g for h in self._log]
-            drive = _stacked([h.e_drive for h in self._log], zero).sum(axis=2)
+            drive = _add(_stacked([h.e_drive for h in self._log], zero), 2)
             if all(x is None for x in v2g):  # no V2G all day: np.maximum(-0.0, 0.0) is +0.0
                 self._sums = (np.zeros(drive.shape), np.zeros(drive.shape), drive)
             else:
                 v2g = _stacked(v2g, zero)
-                sums = np.maximum(v2g, 0.0).sum(axis=2), np.maximum(-v2g, 0.0).sum(axis=2)
+                sums = _add(np.maximum(v2g, 0.0), 2), _add(np.maximum(-v2g, 0.0), 2)
                 self._sums = (*sums, drive)
             self._sums_for = len(self._log)
         return self._sums
@@ -588,7 +590,7 @@ def _stacked(hours: list[np.ndarray | None], zero: np.ndarray) -> np.ndarray:
 
 
 def _masked_mean(x: np.ndarray, mask: np.ndarray, n: np.ndarray) -> np.ndarray:
-    total = (x * mask).sum(axis=-1)
+    total = _add(x * mask, -1)
     if n.all():  # every hub has EVs plugged in: no 0 / 0 to skip
         return total / n
     # nan where nobody is plugged in; dividing only where n > 0 needs no np.errstate.

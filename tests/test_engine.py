@@ -241,3 +241,23 @@ def test_a_collected_engines_context_is_reused_with_identical_answers(
     for got, exp in zip(_solve_at(reused, 2.5, [400.0] * 5, [100.0] * 5), want, strict=True):
         assert np.array_equal(got, exp)
     assert reused.node_names == fresh.node_names
+
+
+def test_one_hub_setpoint_keeps_idle_state_and_kept_lists_true(ieee34_master):
+    """``set_hub_setpoint`` (the sensitivity probes) must update what ``hubs_idle`` and the
+    unchanged-setpoint check read, or idling the hubs afterwards would be skipped."""
+    engine = FeederEngine(ieee34_master)
+    engine.add_hubs(["890", "844"], HubModel(vminpu=0.5))
+    engine.set_load_multiplier(1.5)
+    idle = engine.solve()
+    assert engine.hubs_idle
+    engine.set_hub_setpoint(1, 300.0, 0.0)
+    assert not engine.hubs_idle
+    supported = engine.solve()
+    assert supported.mean() > idle.mean()
+    np.testing.assert_allclose(engine.hub_output()[1], [300.0, 0.0], rtol=1e-3, atol=1e-3)
+    engine.set_hub_setpoints(np.zeros(2), np.zeros(2))  # must not be taken as unchanged
+    assert engine.hubs_idle
+    # Idled again (the supported voltages are ~1e-2 pu higher; a re-solve from the last
+    # state lands within the solver's tolerance of the first).
+    np.testing.assert_allclose(engine.solve(), idle, atol=1e-9)

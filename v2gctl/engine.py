@@ -367,8 +367,9 @@ class FeederEngine:
         if self._setpoints[index, 0] == p_kw and self._setpoints[index, 1] == q_kvar:
             return
         self._last_v = None
-        self._setpoints = self._setpoints.copy()
-        self._setpoints[index] = p_kw, q_kvar
+        new = self._setpoints.copy()
+        new[index] = p_kw, q_kvar
+        self._setpoints = new  # through the setter: the kept lists and hubs_idle follow
         gens = self._dss.Generators
         gens.Idx(self._gen_order[index])
         gens.kW(float(p_kw))

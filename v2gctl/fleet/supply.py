@@ -561,7 +561,7 @@ class _Capability:
 
 #: The most hours whose capability :meth:`FleetSupply.hourly_columns` computes in one go: the
 #: stacked arrays of more hours fall out of the cache and cost more per hour than one alone.
-CAPABILITY_HOURS = 8
+CAPABILITY_HOURS = 9
 
 #: The keys of :meth:`FleetSupply.hourly_columns`, in the order of the results.
 HOURLY_COLUMNS = (

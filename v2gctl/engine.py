@@ -325,6 +325,12 @@ class FeederEngine:
         self._any_setpoint = any(value.ravel().tolist())
 
     @property
+    def hubs_idle(self) -> bool:
+        """Whether every hub's setpoint is zero (either sign): setting zeros changes nothing,
+        and the hubs deliver nothing."""
+        return not self._any_setpoint
+
+    @property
     def hub_buses(self) -> tuple[str, ...]:
         return self._hub_buses
 
@@ -361,8 +367,9 @@ class FeederEngine:
         if self._setpoints[index, 0] == p_kw and self._setpoints[index, 1] == q_kvar:
             return
         self._last_v = None
-        self._setpoints = self._setpoints.copy()
-        self._setpoints[index] = p_kw, q_kvar
+        new = self._setpoints.copy()
+        new[index] = p_kw, q_kvar
+        self._setpoints = new  # through the setter: the kept lists and hubs_idle follow
         gens = self._dss.Generators
         gens.Idx(self._gen_order[index])
         gens.kW(float(p_kw))
@@ -404,7 +411,7 @@ class FeederEngine:
         v = self._read_pu()
         # A finite sum proves every entry finite (nan and inf propagate); only an overflow of
         # huge finite values needs the elementwise check.
-        if not (math.isfinite(v.sum()) or np.isfinite(v).all()):
+        if not (math.isfinite(_add(v)) or np.isfinite(v).all()):
             return np.array([])
         return v
 
@@ -459,6 +466,10 @@ class FeederEngine:
             if not self._try_solve() or not self._voltages().size:
                 return False
         return True
+
+
+#: ``ndarray.sum()`` without its Python layer (the same reduction).
+_add = np.add.reduce
 
 
 def _solution_calls(

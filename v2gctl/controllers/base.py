@@ -130,8 +130,8 @@ class _DeferredFleetView(FleetView):
     def __init__(self, compute: Callable[[], FleetView] | None = None, /, **fields: object) -> None:
         if compute is None:  # fields given (``dataclasses.replace``): a plain view
             FleetView.__init__(self, **fields)  # type: ignore[arg-type]
-        else:  # no fields yet
-            object.__setattr__(self, "_compute", compute)
+        else:  # no fields yet (one a control step: the dict write, not object.__setattr__)
+            self.__dict__["_compute"] = compute
 
     def __getattr__(self, name: str) -> np.ndarray:
         if name not in _FLEET_FIELDS:
@@ -159,8 +159,28 @@ class Observation:
     #: 0 for the first call in an hour, then 1, 2, ... for closed-loop re-evaluations.
     iteration: int = 0
 
-    def __post_init__(self) -> None:
-        _freeze(self, "node_voltages_pu", "hub_voltages_pu")
+    def __init__(
+        self,
+        hour: int,
+        load_multiplier: float,
+        node_voltages_pu: np.ndarray,
+        hub_voltages_pu: np.ndarray,
+        fleet: FleetView | None = None,
+        iteration: int = 0,
+    ) -> None:
+        """The dataclass's ``__init__`` (the arrays as read-only views, as :func:`_freeze`
+        makes them), writing the instance dict at once: the simulator builds one per control
+        step, and a frozen dataclass's per-field ``object.__setattr__`` cost more than the
+        rest of the step's bookkeeping."""
+        fields = self.__dict__
+        fields["hour"] = hour
+        fields["load_multiplier"] = load_multiplier
+        fields["node_voltages_pu"] = (
+            None if node_voltages_pu is None else read_only(node_voltages_pu)
+        )
+        fields["hub_voltages_pu"] = None if hub_voltages_pu is None else read_only(hub_voltages_pu)
+        fields["fleet"] = fleet
+        fields["iteration"] = iteration
 
 
 class Controller(abc.ABC):

@@ -22,6 +22,10 @@ from v2gctl.fleet.config import FleetConfig
 from v2gctl.hubs import Hub
 from v2gctl.supply import Dispatch, is_idle
 
+_ZERO = np.array(0.0)
+#: ``x.sum(axis)`` without its Python layer (the same reduction), for the day's many sums.
+_add = np.add.reduce
+
 
 class FleetSupply:
     """Hubs limited by their EVs: availability, SOC/SOH-dependent power, the paper's rho."""
@@ -37,6 +41,17 @@ class FleetSupply:
         self._floor_integral = self.pack.integral(np.full(1, cfg.soc_floor))
         self._no_energy = np.zeros(len(hubs))
         self._no_energy.flags.writeable = False
+        self._met = np.ones(len(hubs))  # rho of a request met in full (read-only: shared)
+        #: Capability per EV and its per-hub sums with nobody plugged in, and no energy per
+        #: EV (read-only: every such hour shares them).
+        self._no_capability = (np.zeros((2, *self.shape)), np.zeros((2, len(hubs))))
+        self._no_ev_energy = np.zeros(self.shape)
+        for array in (self._met, *self._no_capability, self._no_ev_energy):
+            array.flags.writeable = False
+        #: Participation rate -> EVs plugged in, and the masks of one ranks array by count
+        #: (see :meth:`_mask`): derived from what never changes, shared with copies.
+        self._counts: dict[float, int] = {}
+        self._masks_for: tuple = (None, {})
         self.reset(seed)
 
     def __deepcopy__(self, memo: dict) -> FleetSupply:
@@ -44,7 +59,8 @@ class FleetSupply:
         before every hour of every replay. Every state array is replaced, never changed in
         place (module docstring), so the copy shares them; only the holders that change are
         copied: the committed hours' log (a list) and the wear (its arrays are replaced on
-        the object). The hour's lazily filled capability is shared: both fill it alike."""
+        the object). The hour's lazily filled capability is shared: both fill it alike; so are
+        the caches derived from what never changes (plug-in counts and masks)."""
         new = object.__new__(type(self))
         memo[id(self)] = new
         new.__dict__.update(self.__dict__)
@@ -95,7 +111,6 @@ class FleetSupply:
         self._soh_morning = self.soh  # where the hourly SOH losses start
         self.soc_lo = self.soc.copy()
         self.soc_hi = self.soc.copy()
-        self._soc_hi_bound = np.maximum(self.soc, self.cfg.soc_max)
         self._log: list[_Hour] = []
         self._sums_for = -1  # the log length _hourly_energy last summed
         self._n_plugged = -1  # no mask yet (reset draws new ranks, then comes here)
@@ -125,14 +140,39 @@ class FleetSupply:
     def start_hour(self, hour: int, participation: float, dt_h: float) -> None:
         """Plug in this hour's EVs; their capability for ``dt_h`` hours follows when asked."""
         self.active = participation > 0
-        n_plugged = availability.plugged_count(participation, self.cfg.evs_per_hub)
+        n_plugged = self._counts.get(participation)
+        if n_plugged is None:
+            n_plugged = availability.plugged_count(participation, self.cfg.evs_per_hub)
+            self._counts[participation] = n_plugged
         if n_plugged != self._n_plugged:  # else the same EVs as last hour: keep the mask
-            self.plugged = availability.plugged_mask(self.ranks, participation)
-            self._plugged_in = self.plugged.sum(axis=1)
+            self.plugged, self._plugged_in, self._absent, self._away = self._mask(n_plugged)
             self._n_plugged = n_plugged
         # The state arrays are replaced by commit, never changed in place: the hour keeps them.
         self._hour = _Capability(self.soc, self.soh, self.plugged, n_plugged, dt_h)
         self._view: FleetView | None = None  # built when a controller first asks
+
+    def _mask(self, n_plugged: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(plugged-in mask, plugged-in count per hub, 1.0 where absent and 0.0 where plugged
+        in, the absent EVs' flat indices) with the ``n_plugged`` lowest stay ranks plugged in:
+        the same few masks every hour of every day on one draw, so each is built once per
+        ranks array (read-only: hours, days and copies share them)."""
+        ranks, masks = self._masks_for
+        if ranks is not self.ranks:  # a new draw (or a planner's placed state)
+            ranks, masks = self._masks_for = (self.ranks, {})
+        entry = masks.get(n_plugged)
+        if entry is None:
+            plugged = ranks < n_plugged  # availability.plugged_mask's comparison
+            absent = ~plugged
+            entry = (
+                plugged,
+                plugged.sum(axis=1),
+                absent.astype(float),
+                absent.ravel().nonzero()[0],
+            )
+            masks[n_plugged] = entry
+            for array in entry:
+                array.flags.writeable = False
+        return entry
 
     def _capability(self, hour: _Capability | None = None) -> _Capability:
         """This hour's capability (or ``hour``'s), computed on first use: a controller that
@@ -141,15 +181,15 @@ class FleetSupply:
         hour = hour or self._hour
         if hour.cap is None:
             if hour.n_plugged == 0:  # np.where(False, capability, 0.0) is 0.0 whatever it is
-                cap = np.zeros((2, *self.shape))
-            else:
-                current = hour.soc is self.soc and hour.soh is self.soh
-                energy = self._stored_kwh() if current else self._energy_of(hour.soc, hour.soh)
-                partial = hour.n_plugged < self.cfg.evs_per_hub
-                cap = self._plugged_capability(
-                    hour.soc, hour.soh, energy, hour.plugged if partial else None, hour.dt_h
-                )
-            hour.cap, hour.avail = cap, cap.sum(axis=2)
+                hour.cap, hour.avail = self._no_capability
+                return hour
+            current = hour.soc is self.soc and hour.soh is self.soh
+            energy = self._stored_kwh() if current else self._energy_of(hour.soc, hour.soh)
+            partial = hour.n_plugged < self.cfg.evs_per_hub
+            cap = self._plugged_capability(
+                hour.soc, hour.soh, energy, hour.plugged if partial else None, hour.dt_h
+            )
+            hour.cap, hour.avail = cap, _add(cap, 2)
         return hour
 
     @property
@@ -195,9 +235,14 @@ class FleetSupply:
     ) -> np.ndarray:
         """``[discharge, charge]`` per EV, kW, at ``soc``/``soh`` (any leading shape) with
         ``energy`` = (k, stored kWh); 0 where ``plugged`` is False (``None``: every EV is
-        plugged in, and np.where(True, x, 0.0) would be x)."""
+        plugged in, and np.where(True, x, 0.0) would be x).
+
+        ``np.where(plugged, cap, 0.0)`` is ``cap * plugged``, here in place at a fraction of its
+        cost: the capability is finite and never -0.0 (each factor is clipped by
+        ``np.maximum(x, 0.0)``, which gives +0.0 for -0.0), so times 1.0 it is itself and times
+        0.0 it is +0.0."""
         cap = self.pack.capability(soc, soh, *energy, dt_h)
-        return cap if plugged is None else np.where(plugged, cap, 0.0)
+        return cap if plugged is None else np.multiply(cap, plugged, out=cap)
 
     def _energy_of(self, soc: np.ndarray, soh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(k, stored kWh) of packs at ``soc`` and ``soh`` (any shape, elementwise)."""
@@ -223,9 +268,10 @@ class FleetSupply:
         return self._view
 
     def limit(self, p_req_kw: np.ndarray, q_req_kvar: np.ndarray) -> Dispatch:
-        if is_idle(p_req_kw, q_req_kvar):  # nothing asked: no capability needed
-            p, q = np.asarray(p_req_kw, dtype=float), np.asarray(q_req_kvar, dtype=float)
-            return Dispatch(p.copy(), q.copy(), np.ones(p.shape))
+        # is_idle, inline (a call per solve): nothing asked, no capability needed.
+        if not (np.count_nonzero(p_req_kw) or np.count_nonzero(q_req_kvar)):
+            p, q = np.array(p_req_kw, dtype=float), np.array(q_req_kvar, dtype=float)
+            return _Unasked(p, q, self._met if p.shape == self._met.shape else np.ones(p.shape))
         p, q, rho = allocation.hub_dispatch(
             self.cfg,
             p_req_kw,
@@ -240,27 +286,32 @@ class FleetSupply:
     def commit(self, dispatch: Dispatch, dt_h: float) -> None:
         """Apply a dispatch for ``dt_h`` hours: split it over the EVs, step SOC, age."""
         cfg = self.cfg
-        e_drive = self._driving_kwh(dt_h)
-        if not is_idle(dispatch.p_kw, dispatch.q_kvar):
+        p_hub = self._no_energy  # the formula gives +0.0 for a zero delivery
+        if type(dispatch) is not _Unasked and not is_idle(dispatch.p_kw, dispatch.q_kvar):
             p_hub = allocation.battery_power_kw(cfg, dispatch.p_kw, dispatch.q_kvar)
             p_hub = np.minimum(np.maximum(p_hub, -self.p_ch_avail), self.p_dis_avail)
-        else:  # the formula gives +0.0 for a zero delivery
-            p_hub = self._no_energy
+        soc0 = soc1 = self.soc
         if p_hub is not self._no_energy and np.count_nonzero(p_hub):
+            e_drive = self._driving_kwh(dt_h)
             e_v2g = allocation.split_over_evs(p_hub, self.cap_dis, self.cap_ch, self.soc, self.soh)
             e_v2g *= dt_h
             moved = e_v2g if e_drive is None else e_v2g + e_drive
-        else:  # no V2G energy: e_v2g + e_drive == e_drive (driving energy is never -0.0)
-            e_v2g, moved = None, e_drive
-        soc0 = soc1 = self.soc
-        if moved is not None:  # else no energy moved: SOC stays exactly where it is
-            soc1 = self._soc_step(*self._stored_kwh(), moved, v2g=e_v2g is not None)
-        self.wear.advance(
+            soc1 = self._soc_step(*self._stored_kwh(), moved, v2g=True)
+            soc_mean, throughput = 0.5 * (soc0 + soc1), np.abs(moved)
+        elif self.active and cfg.driving_kw != 0:  # no V2G energy: e_v2g + e_drive is e_drive
+            e_v2g = None
+            e_drive, soc1 = self._drive(dt_h)
+            soc_mean = np.add(soc0, soc1)
+            soc_mean *= 0.5  # 0.5 * (soc0 + soc1)
+            throughput = e_drive  # np.abs(e_drive): driving energy is never negative or -0.0
+        else:  # no energy moved: SOC stays exactly where it is
             # 0.5 * (s + s) is s exactly: an hour that moves nothing ages at the SOC it holds
             # (the same array hour after hour, which the calendar step caches on).
-            soc0 if soc1 is soc0 else 0.5 * (soc0 + soc1),
-            None if moved is None else self.soc_hi - self.soc_lo,
-            None if moved is None else np.abs(moved),
+            e_v2g = e_drive = soc_mean = throughput = None
+        self.wear.advance(
+            soc0 if soc_mean is None else soc_mean,
+            None if throughput is None else self.soc_hi - self.soc_lo,
+            throughput,
             capacity_kwh=cfg.capacity_kwh,
             dt_h=dt_h,
             t_c=cfg.temperature_c,
@@ -271,6 +322,25 @@ class FleetSupply:
             _Hour(dispatch, p_hub, e_v2g, e_drive, soc1, self.soh, self.plugged,
                   self._plugged_in, self._hour)
         )  # fmt: skip
+
+    def _drive(self, dt_h: float) -> tuple[np.ndarray, np.ndarray]:
+        """(driving energy, SOC after it) of an hour without V2G energy, in which only the
+        absent EVs move: computed for them alone (the formulas are elementwise), the
+        plugged-in EVs' energy +0.0 and SOC kept exactly (as :meth:`_soc_step` keeps them)."""
+        if self._n_plugged == 0:  # everybody is away: the whole arrays
+            e_drive = self._driving_kwh(dt_h)
+            return e_drive, self._soc_step(*self._stored_kwh(), e_drive, v2g=False)
+        pack, soc0, away = self.pack, self.soc, self._away
+        soc = soc0.take(away)
+        k = pack.k(self.soh.take(away))
+        stored = k * pack.integral(soc)
+        drive = self._drive_energy(k, stored, dt_h)
+        e_drive = np.zeros(soc0.shape)
+        e_drive.put(away, drive)
+        soc1 = soc0.copy()
+        soc1.put(away, pack.soc_at(k, np.maximum(stored - drive, 0.0)))
+        self.soc_lo = np.minimum(self.soc_lo, soc1)
+        return e_drive, soc1
 
     def _soc_step(
         self, k: np.ndarray, stored: np.ndarray, moved: np.ndarray, *, v2g: bool
@@ -285,17 +355,15 @@ class FleetSupply:
         if not v2g:
             soc1 = np.where(self.plugged, soc0, soc1) if self._n_plugged > 0 else soc1
             self.soc_lo = np.minimum(self.soc_lo, soc1)
-            self._soc_hi_bound = np.maximum(soc1, cfg.soc_max)
             return soc1
         # Rounding only: a full-capability step lands on the bound to within 1e-15.
         if self._n_plugged > 0:  # else np.where(self.plugged, bounded, soc1) is soc1
             lo = np.minimum(soc0, cfg.soc_min)
-            bounded = np.minimum(np.maximum(soc1, lo), self._soc_hi_bound)
+            bounded = np.minimum(np.maximum(soc1, lo), np.maximum(soc0, cfg.soc_max))
             soc1 = np.where(self.plugged, bounded, soc1)
         soc1 = np.minimum(soc1, 1.0)
         self.soc_lo = np.minimum(self.soc_lo, soc1)
         self.soc_hi = np.maximum(self.soc_hi, soc1)
-        self._soc_hi_bound = np.maximum(soc1, cfg.soc_max)
         return soc1
 
     def hourly_columns(self) -> dict[str, np.ndarray]:
@@ -307,53 +375,80 @@ class FleetSupply:
         log, n_ev = self._log, self.cfg.evs_per_hub
         if not log:
             return {key: np.zeros((0, len(self.hubs))) for key in HOURLY_COLUMNS}
-        soc = np.array([h.soc for h in log])
+        # The state before the first hour and after each: row h is hour h's start.
+        soc = np.array([log[0].capability.soc] + [h.soc for h in log])
         soh = np.array([self._soh_morning] + [h.soh for h in log])
         plugged = np.array([h.plugged for h in log])
         n_plugged = np.array([h.plugged_in for h in log])
         out, into, drive = self._hourly_energy()
-        avail = self._hourly_avail()
+        avail = self._hourly_avail(soc, soh, plugged)
+        # The four per-hub arrays of every hour in one stack: (hours, 4, n_hubs).
+        hub = np.array([(h.dispatch.rho, h.dispatch.p_kw, h.dispatch.q_kvar, h.p_hub) for h in log])
         return {
-            "rho": np.array([h.dispatch.rho for h in log]),
+            "rho": hub[:, 0],
             "ev_plugged": n_plugged,
-            "fleet_mean_soc": soc.sum(axis=2) / n_ev,
-            "plugged_mean_soc": _masked_mean(soc, plugged, n_plugged),
+            "fleet_mean_soc": _add(soc[1:], 2) / n_ev,
+            "plugged_mean_soc": _masked_mean(soc[1:], plugged, n_plugged),
             "p_avail_kw": avail[:, 0],
             "p_charge_avail_kw": avail[:, 1],
-            "p_sup_kw": np.array([h.dispatch.p_kw for h in log]),
-            "q_sup_kvar": np.array([h.dispatch.q_kvar for h in log]),
-            "p_battery_kw": np.array([h.p_hub for h in log]),
+            "p_sup_kw": hub[:, 1],
+            "q_sup_kvar": hub[:, 2],
+            "p_battery_kw": hub[:, 3],
             "energy_out_kwh": out,
             "energy_in_kwh": into,
             "driving_kwh": drive,
-            "soh_loss": (soh[:-1] - soh[1:]).sum(axis=2) / n_ev,
-            "fleet_mean_soh": soh[1:].sum(axis=2) / n_ev,
+            "soh_loss": _add(soh[:-1] - soh[1:], 2) / n_ev,
+            "fleet_mean_soh": _add(soh[1:], 2) / n_ev,
         }
 
-    def _hourly_avail(self) -> np.ndarray:
+    def _hourly_avail(self, soc: np.ndarray, soh: np.ndarray, plugged: np.ndarray) -> np.ndarray:
         """Per hour ``[discharge, charge]`` capability of each hub, shape ``(hours, 2, n_hubs)``.
 
-        The hours nobody asked about are computed together: the formulas are elementwise,
-        and numpy sums each EV row of the stacked arrays as it sums one hour's.
+        The hours nobody asked about are computed together, a run of consecutive hours
+        (:data:`CAPABILITY_HOURS` at most, whose arrays stay in cache) at a time: the formulas
+        are elementwise, and numpy sums each EV row of the stacked arrays as it sums one
+        hour's. ``soc``, ``soh`` and ``plugged`` are the day's stacks of
+        :meth:`hourly_columns` (row h: hour h's start); an hour whose state is not that row
+        (replaced between a commit and the next hour) is stacked from its own.
         """
-        hours = [h.capability for h in self._log]
-        pending = {}  # dt_h -> the hours not yet computed with EVs plugged in
-        for hour in hours:
+        log, n_ev = self._log, self.cfg.evs_per_hub
+        hours = [h.capability for h in log]
+        rows_hold = all(
+            c.soc is h.soc and c.soh is h.soh for c, h in zip(hours[1:], log, strict=False)
+        ) and (hours[0].soh is self._soh_morning)
+        todo = []  # the hours not yet computed with EVs plugged in
+        for i, hour in enumerate(hours):
             if hour.cap is None:
                 if hour.n_plugged == 0:
                     self._capability(hour)  # zeros
                 else:
-                    pending.setdefault(hour.dt_h, {})[id(hour)] = hour
-        for dt_h, group in pending.items():
-            todo = list(group.values())
-            soc = np.array([h.soc for h in todo])
-            soh = np.array([h.soh for h in todo])
-            partial = any(h.n_plugged < self.cfg.evs_per_hub for h in todo)
-            plugged = np.array([h.plugged for h in todo]) if partial else None
-            cap = self._plugged_capability(soc, soh, self._energy_of(soc, soh), plugged, dt_h)
-            avail = cap.sum(axis=-1)
-            for i, hour in enumerate(todo):
+                    todo.append(i)
+        start = 0
+        while start < len(todo):
+            # A run of consecutive hours of one step length, at most CAPABILITY_HOURS long.
+            a, dt_h = todo[start], hours[todo[start]].dt_h
+            end = start + 1
+            while (
+                end < len(todo)
+                and end - start < CAPABILITY_HOURS
+                and todo[end] == a + end - start
+                and hours[todo[end]].dt_h == dt_h
+            ):
+                end += 1
+            b = a + end - start
+            run = hours[a:b]
+            if rows_hold:
+                s, h = soc[a:b], soh[a:b]
+            else:
+                s, h = np.array([c.soc for c in run]), np.array([c.soh for c in run])
+            partial = any(c.n_plugged < n_ev for c in run)
+            cap = self._plugged_capability(
+                s, h, self._energy_of(s, h), plugged[a:b] if partial else None, dt_h
+            )
+            avail = _add(cap, -1)
+            for i, hour in enumerate(run):
                 hour.cap, hour.avail = cap[:, i], avail[:, i]
+            start = end
         return np.array([h.avail for h in hours])
 
     def _hourly_energy(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -362,14 +457,14 @@ class FleetSupply:
         The results and the summary both ask: summed once per committed day.
         """
         if self._sums_for != len(self._log):
-            zero = np.zeros((len(self._log), *self.shape))
+            zero = self._no_ev_energy
             v2g = [h.e_v2g for h in self._log]
-            drive = _stacked([h.e_drive for h in self._log], zero).sum(axis=2)
+            drive = _add(_stacked([h.e_drive for h in self._log], zero), 2)
             if all(x is None for x in v2g):  # no V2G all day: np.maximum(-0.0, 0.0) is +0.0
                 self._sums = (np.zeros(drive.shape), np.zeros(drive.shape), drive)
             else:
                 v2g = _stacked(v2g, zero)
-                sums = np.maximum(v2g, 0.0).sum(axis=2), np.maximum(-v2g, 0.0).sum(axis=2)
+                sums = _add(np.maximum(v2g, 0.0), 2), _add(np.maximum(-v2g, 0.0), 2)
                 self._sums = (*sums, drive)
             self._sums_for = len(self._log)
         return self._sums
@@ -378,9 +473,16 @@ class FleetSupply:
         """Energy each absent EV uses on the road this step (``None``: nobody drives)."""
         if not self.active or self.cfg.driving_kw == 0:
             return None
-        k, stored = self._stored_kwh()
-        room = np.maximum(stored - k * self._floor_integral, 0.0)
-        return np.where(self.plugged, 0.0, np.minimum(self.cfg.driving_kw * dt_h, room))
+        drive = self._drive_energy(*self._stored_kwh(), dt_h)
+        # np.where(plugged, 0.0, drive): drive is finite and >= +0.0, so times 0.0 it is +0.0.
+        return drive if self._n_plugged == 0 else np.multiply(drive, self._absent, out=drive)
+
+    def _drive_energy(self, k: np.ndarray, stored: np.ndarray, dt_h: float) -> np.ndarray:
+        """What packs with ``k`` storing ``stored`` kWh would use on the road in ``dt_h``
+        hours, down to ``soc_floor`` at most."""
+        room = np.subtract(stored, k * self._floor_integral)
+        np.maximum(room, _ZERO, out=room)
+        return np.minimum(self.cfg.driving_kw * dt_h, room, out=room)
 
     def summary(self) -> dict[str, float]:
         """Day totals (battery side): V2G energy out and in, driving, SOC and SOH."""
@@ -396,6 +498,11 @@ class FleetSupply:
             "end_mean_soh": round(_mean(self.soh), 8),
             "evs": int(self.soc.size),
         }
+
+
+class _Unasked(Dispatch):
+    """What :meth:`FleetSupply.limit` gives for a request of nothing: ``commit`` knows from
+    the type that no battery power is asked for (its arrays are never changed)."""
 
 
 class _Hour(NamedTuple):
@@ -424,16 +531,18 @@ class _Capability:
     def __init__(
         self, soc: np.ndarray, soh: np.ndarray, plugged: np.ndarray, n_plugged: int, dt_h: float
     ) -> None:
-        self.soc, self.soh, self.plugged, self.n_plugged, self.dt_h = (
-            soc,
-            soh,
-            plugged,
-            n_plugged,
-            dt_h,
-        )
+        self.soc = soc
+        self.soh = soh
+        self.plugged = plugged
+        self.n_plugged = n_plugged
+        self.dt_h = dt_h
         self.cap: np.ndarray | None = None
         self.avail: np.ndarray | None = None
 
+
+#: The most hours whose capability :meth:`FleetSupply.hourly_columns` computes in one go: the
+#: stacked arrays of more hours fall out of the cache and cost more per hour than one alone.
+CAPABILITY_HOURS = 9
 
 #: The keys of :meth:`FleetSupply.hourly_columns`, in the order of the results.
 HOURLY_COLUMNS = (
@@ -455,12 +564,14 @@ HOURLY_COLUMNS = (
 
 
 def _stacked(hours: list[np.ndarray | None], zero: np.ndarray) -> np.ndarray:
-    """The hours' per-EV arrays stacked, ``None`` (nothing moved) as zeros."""
-    return np.array([zero[0] if x is None else x for x in hours]) if hours else zero
+    """The hours' per-EV arrays stacked, ``None`` (nothing moved) as ``zero`` (one hour's)."""
+    if not hours:
+        return np.zeros((0, *zero.shape))
+    return np.array([zero if x is None else x for x in hours])
 
 
 def _masked_mean(x: np.ndarray, mask: np.ndarray, n: np.ndarray) -> np.ndarray:
-    total = (x * mask).sum(axis=-1)
+    total = _add(x * mask, -1)
     if n.all():  # every hub has EVs plugged in: no 0 / 0 to skip
         return total / n
     # nan where nobody is plugged in; dividing only where n > 0 needs no np.errstate.

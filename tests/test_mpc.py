@@ -210,6 +210,39 @@ def test_charging_keeps_an_hour_in_the_band():
     assert x[0] < 0  # an evening hour in the band does charge
 
 
+def test_a_charge_the_feeder_cannot_carry_is_halved_not_fatal(monkeypatch):
+    """A full charge without a power-flow solution (as on IEEE 8500 with 20 hubs) makes the
+    planner try half, not fail the day: the result still keeps the hour in the band."""
+    from v2gctl.errors import SolveError
+    from v2gctl.optimal import plan as plan_module
+    from v2gctl.optimal.forecast import planning_engine
+    from v2gctl.optimal.plan import DayPlanner
+
+    sim = DaySimulator(Scenario())
+    planner = DayPlanner(
+        planning_engine(sim.context()), sim.profile, sim.p_max, sim.q_max, lambda: sim.supply
+    )
+    sim.supply.reset(0)
+    hour, floor = 22, 0.9503
+    sim.supply.start_hour(hour, float(sim.profile.participation[hour]), 1.0)
+    full = sim.supply.limit(-planner.p_max, np.zeros(1)).p_kw[0]
+    real, tried = plan_module.solve_at, []
+
+    def collapsing(engine, x):
+        tried.append(x[0])
+        if x[0] < 0.6 * full:  # more than 60 % of the full charge (full < 0)
+            raise SolveError("power flow did not converge (test)")
+        return real(engine, x)
+
+    monkeypatch.setattr(plan_module, "solve_at", collapsing)
+    x = planner.charge(hour, sim.supply, floor)
+    charges = [p for p in tried if p != 0]  # the idle solve goes through solve_at too
+    assert charges[:2] == [full, 0.5 * full]
+    assert 0.5 * full <= x[0] < 0
+    planner.engine.set_load_multiplier(float(sim.profile.load_multiplier[hour]))
+    assert real(planner.engine, x).mean() >= floor
+
+
 EVENING = """hour,load_multiplier,participation,v2g_active
 """ + "\n".join(
     f"{h},{lam},{part},{int(6 <= h <= 22)}"

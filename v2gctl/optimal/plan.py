@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 
 from v2gctl.engine import FeederEngine
+from v2gctl.errors import SolveError
 from v2gctl.optimal.sensitivity import SensitivityCache, solve_at
 from v2gctl.optimal.slp import POLYGON, HourLimits, mean, solve_hour
 from v2gctl.profiles import DayProfile
@@ -320,7 +321,8 @@ class DayPlanner:
         """The hardest charge (kW < 0; no vars) that keeps the hour's mean above ``floor``.
 
         The full charge the supply allows first; else a share of it, from the line between
-        the idle and the full-charge mean, shrunk until OpenDSS confirms it.
+        the idle and the full-charge mean, shrunk until OpenDSS confirms it (halved where the
+        power flow has no solution, rather than failing the day).
         """
         n = len(self.p_max)
         full = supply.limit(-self.p_max, np.zeros(n)).p_kw
@@ -332,7 +334,14 @@ class DayPlanner:
         share = 1.0
         for _ in range(CHARGE_STEPS):
             x = np.concatenate([share * full, np.zeros(n)])
-            m = mean(solve_at(self.engine, x))
+            try:
+                m = mean(solve_at(self.engine, x))
+            except SolveError:
+                # Past what the feeder can carry (IEEE 8500: twenty hubs charging in full at
+                # λ 0.27 has no power-flow solution): the engine is back at idle hubs; try half.
+                self.engine.set_load_multiplier(float(self.profile.load_multiplier[hour]))
+                share *= 0.5
+                continue
             if m >= want:
                 return x
             # Linear in the charge between idle (m0 at 0) and here (m at share).

@@ -17,14 +17,18 @@ import argparse
 import sys
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from v2gctl.comparison import ComparisonRow, ev_label, run_comparison
+from v2gctl.comparison import ComparisonRow, ev_label
+from v2gctl.day_rows import DayTask, check_workers, run_rows
 from v2gctl.metrics import day_summary, metric_node_indices
 from v2gctl.simulation import Scenario, day_profile, site_scenario_hubs
 
 DEFAULT_OUTPUT = Path("docs/feeders.md")
+#: Where finished days are kept between runs (:mod:`v2gctl.day_rows`).
+DEFAULT_FOLDER = Path("v2gctl-runs/feeders-doc")
 COMMAND = "python -m v2gctl.feeders_doc"
 PROFILES = ("mild", "aggressive")
 
@@ -54,16 +58,7 @@ SITING_SCALES = {"ieee123": (1.0, 1.4)}
 
 STUDIES = {
     "ieee123": FeederStudy("ieee123", 8, 1.0, ("none", "droop", "droop-coord", "oracle", "mpc")),
-    "ieee8500": FeederStudy(
-        "ieee8500",
-        20,
-        0.4,
-        ("none", "droop", "droop-coord"),
-        "oracle and mpc: one LP per hour over 8531 nodes and 20 hubs, each re-linearised by a "
-        "solve per hub, is far slower here than the other rows together (mpc re-plans the rest "
-        "of the day every hour with the same planner); run them with `v2gctl compare --feeder "
-        "ieee8500 --load-scale 0.4 --hubs auto:20 --controllers oracle,mpc`",
-    ),
+    "ieee8500": FeederStudy("ieee8500", 20, 0.4, ("none", "droop", "droop-coord", "oracle", "mpc")),
     "ieee34": FeederStudy(
         "ieee34",
         ("890", "844", "832", "830", "860"),
@@ -74,69 +69,110 @@ STUDIES = {
 }
 
 
-def _figures(summary: dict) -> str:
+def _figures(figures: dict) -> str:
     return (
-        f"{summary['mean']:.3f} · {summary['min']:.3f} · {summary['max']:.3f} · "
-        f"{summary['violation_hours']} h"
+        f"{figures['mean']:.3f} · {figures['min']:.3f} · {figures['max']:.3f} · "
+        f"{figures['violation_hours']} h"
     )
 
 
-def _row(label: str, row: ComparisonRow, primary: np.ndarray) -> str:
-    if not row.ok:
-        return f"| {label} | failed: {row.error} | | | |"
-    assert row.result is not None
-    v, names = row.result.voltage_matrix, row.result.node_names
+def _plain(value: Any) -> Any:
+    """A numpy scalar as the Python number JSON writes."""
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def day_figures(result: Any, base_kv: np.ndarray) -> dict[str, Any]:
+    """What a row shows of a finished day: the paper's four figures over all nodes and over the
+    primary nodes, the primary node minimum and its bus, the V2G energy (run in the workers of
+    :func:`v2gctl.day_rows.run_rows`, kept in its cache)."""
+    primary = metric_node_indices("primary", base_kv)
+    v, names = result.voltage_matrix, result.node_names
     on_primary = day_summary(v[:, primary], [names[i] for i in primary])
-    s = row.summary
+    s = result.summary
+    return {
+        "all": {k: _plain(s[k]) for k in FOUR},
+        "primary": {k: _plain(on_primary[k]) for k in (*FOUR, "node_min_pu", "worst_bus")},
+        "energy_discharged_kwh": _plain(s["energy_discharged_kwh"]),
+    }
+
+
+#: The paper's four figures of a day.
+FOUR = ("mean", "min", "max", "violation_hours")
+
+
+def _row(label: str, record: dict[str, Any]) -> str:
+    if record["error"]:
+        # A solve error names every hub's setpoint: the hour and λ say enough here.
+        return f"| {label} | failed: {record['error'].split(' with hub setpoints')[0]} | | | |"
+    f = record["figures"]
+    p = f["primary"]
     return (
-        f"| {label} | {_figures(s)} | {_figures(on_primary)} | "
-        f"{on_primary['node_min_pu']:.3f} ({on_primary['worst_bus']}) | "
-        f"{s['energy_discharged_kwh']:.0f} |"
+        f"| {label} | {_figures(f['all'])} | {_figures(p)} | "
+        f"{p['node_min_pu']:.3f} ({p['worst_bus']}) | {f['energy_discharged_kwh']:.0f} |"
     )
 
 
-def study_section(study: FeederStudy) -> list[str]:
-    """Markdown for one feeder: the siting line and a table per day."""
-    from v2gctl.engine import FeederEngine
-    from v2gctl.resources import resolve_feeder
+@dataclass(frozen=True)
+class StudyDay:
+    """One day of a feeder's study: its sited scenario and its rows as (label, task)."""
 
-    engine = FeederEngine(resolve_feeder(study.feeder))
-    kv = engine.node_base_kv_ll()
-    primary = metric_node_indices("primary", kv)
-    lines = [f"## {study.title or study.feeder}", ""]
-    sited = isinstance(study.hubs, int)
+    study: FeederStudy
+    scenario: Scenario
+    siting: Any
+    rows: tuple[tuple[str, DayTask], ...]
+
+
+def study_days(study: FeederStudy) -> list[StudyDay]:
+    """The study's days with their hubs sited and their rows, no-EV rows first (each EV setting:
+    the controllers, then the rows with options)."""
+    days = []
     for profile in PROFILES:
         base = Scenario(
             feeder=study.feeder,
             profile=profile,
-            hubs=(f"auto:{study.hubs}",) if sited else study.hubs,
+            hubs=(f"auto:{study.hubs}",) if isinstance(study.hubs, int) else study.hubs,
             load_scale=study.load_scale,
         )
         scenario, siting = site_scenario_hubs(base)
-        comparison = run_comparison(scenario, list(study.controllers))
-        rows = [(r.label, r) for r in comparison.rows]
-        for label, controller, options in study.option_rows:
-            extra = run_comparison(scenario, [controller], options={controller: dict(options)})
-            rows += [(f"{label} ({ev_label(r.ev_constraints)})", r) for r in extra.rows]
-        rows.sort(key=lambda pair: pair[1].ev_constraints)  # stable: no-EV rows first
-        peak = max(day_profile(scenario).load_multiplier)
-        if siting is not None:
+        rows = []
+        for ev in (False, True):
+            case = replace(scenario, ev_constraints=ev)
+            for name in study.controllers:
+                rows.append((ComparisonRow(name, ev, None).label, DayTask(case, name)))
+            for label, controller, options in study.option_rows:
+                rows.append((f"{label} ({ev_label(ev)})", DayTask(case, controller, options)))
+        days.append(StudyDay(study, scenario, siting, tuple(rows)))
+    return days
+
+
+def study_section(days: list[StudyDay], records: dict[DayTask, dict[str, Any]]) -> list[str]:
+    """Markdown for one feeder: per day, the siting line and a table of its rows."""
+    from v2gctl.engine import FeederEngine
+    from v2gctl.resources import resolve_feeder
+
+    study = days[0].study
+    kv = FeederEngine(resolve_feeder(study.feeder)).node_base_kv_ll()
+    primary = metric_node_indices("primary", kv)
+    lines = [f"## {study.title or study.feeder}", ""]
+    for day in days:
+        peak = max(day_profile(day.scenario).load_multiplier)
+        if day.siting is not None:
             hubs = (
-                f"Hubs `auto:{study.hubs}`: {', '.join(siting.buses)} (of {siting.candidates} "
-                "three-phase primary buses; minimum electrical distance "
-                f"{siting.min_distance:g})."
+                f"Hubs `auto:{study.hubs}`: {', '.join(day.siting.buses)} (of "
+                f"{day.siting.candidates} three-phase primary buses; minimum electrical distance "
+                f"{day.siting.min_distance:g})."
             )
         else:
-            hubs = f"Hubs {', '.join(scenario.hubs)}."
+            hubs = f"Hubs {', '.join(day.scenario.hubs)}."
         lines += [
-            f"### {profile} day × {study.load_scale:g} (peak λ {peak:g})",
+            f"### {day.scenario.profile} day × {study.load_scale:g} (peak λ {peak:g})",
             "",
             hubs,
             "",
             f"| run | all {len(kv)} nodes: mean · min · max · h | primary {len(primary)} nodes: "
             "mean · min · max · h | primary node min (bus) | V2G discharged kWh |",
             "|---|---|---|---|---|",
-            *(_row(label, r, primary) for label, r in rows),
+            *(_row(label, records[task]) for label, task in day.rows),
             "",
         ]
     if study.left_out:
@@ -144,7 +180,7 @@ def study_section(study: FeederStudy) -> list[str]:
     return lines
 
 
-def siting_section(feeder: str, load_scales: tuple[float, ...]) -> list[str]:
+def siting_section(feeder: str, load_scales: tuple[float, ...], workers: int = 1) -> list[str]:
     """Markdown: ``auto:N`` against random placements with droop, no EV limits (issue 16)."""
     import tempfile
 
@@ -155,7 +191,7 @@ def siting_section(feeder: str, load_scales: tuple[float, ...]) -> list[str]:
     days = []
     for scale in load_scales:
         with tempfile.TemporaryDirectory(prefix="siting-vs-random-") as folder:
-            days += compare_with_random(replace(setup, load_scale=scale), Path(folder))
+            days += compare_with_random(replace(setup, load_scale=scale), Path(folder), workers)
     lines = [
         f"### `auto:{setup.count}` against {setup.draws} random placements",
         "",
@@ -181,7 +217,11 @@ def siting_section(feeder: str, load_scales: tuple[float, ...]) -> list[str]:
     return [*lines, ""]
 
 
-def render(feeders: list[str]) -> str:
+def render(feeders: list[str], folder: Path = DEFAULT_FOLDER, workers: int = 1) -> str:
+    """The document; every day through the row cache in ``folder`` (see :mod:`v2gctl.day_rows`)."""
+    days = {name: study_days(STUDIES[name]) for name in feeders}
+    tasks = [task for name in feeders for day in days[name] for _, task in day.rows]
+    done = dict(zip(tasks, run_rows(tasks, folder, day_figures, workers=workers), strict=True))
     lines = [
         "# Beyond IEEE 34: the 123- and 8500-node feeders",
         "",
@@ -201,9 +241,9 @@ def render(feeders: list[str]) -> str:
         "",
     ]
     for name in feeders:
-        lines += study_section(STUDIES[name])
+        lines += study_section(days[name], done)
         if name in SITING_SCALES:
-            lines += siting_section(name, SITING_SCALES[name])
+            lines += siting_section(name, SITING_SCALES[name], workers)
     return "\n".join(lines).rstrip() + "\n"
 
 
@@ -211,7 +251,16 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=DEFAULT_OUTPUT)
     parser.add_argument("--feeders", default=",".join(STUDIES))
+    parser.add_argument(
+        "--folder", type=Path, default=DEFAULT_FOLDER, help="the cache of finished days"
+    )
+    parser.add_argument("--workers", default="1", help="processes (an IEEE 8500 day: ~1 GB)")
     args = parser.parse_args(argv)
+    try:
+        workers = check_workers(args.workers)
+    except ValueError as exc:
+        print(f"v2gctl: error: {exc}", file=sys.stderr)
+        return 2
     names = [n.strip() for n in args.feeders.split(",")]
     unknown = [n for n in names if n not in STUDIES]
     if unknown:
@@ -220,7 +269,8 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
-    args.output.write_text(render(names), encoding="utf-8")
+    text = render(names, args.folder, workers)
+    args.output.write_text(text, encoding="utf-8")
     print(f"wrote {args.output}")
     return 0
 

@@ -4,16 +4,17 @@ its figures kept in a run folder, and reused until its inputs or the code that c
 ``docs/feeders.md`` (:mod:`v2gctl.feeders_doc`) holds days that take an hour of CPU each (the
 oracle on IEEE 8500); a rerun after an unrelated change, or after one that was cut short, must
 not pay them again. A row's key hashes its task (scenario, controller, options) with the
-:func:`code_fingerprint` (the package's sources that shape a day's numbers, the shipped data
-and the library versions), so a change there recomputes every row and nothing else does.
-Finished rows are appended to ``FOLDER/rows.jsonl`` as each ends; :func:`run_rows` runs the
-missing ones in up to ``workers`` processes (spawned, one thread each) and prints a progress
-line per row on stderr.
+:func:`code_fingerprint` (the package's sources that shape a day's numbers, the shipped data,
+the library versions) and the source of the function that takes the row's figures: a change
+there recomputes every row, and nothing else does. Finished rows are appended to
+``FOLDER/rows.jsonl`` as each ends; :func:`run_rows` runs the missing ones in up to ``workers``
+processes (spawned, one thread each), longest first, with a progress line per row on stderr.
 """
 
 from __future__ import annotations
 
 import hashlib
+import inspect
 import json
 import os
 import sys
@@ -196,7 +197,10 @@ def run_rows(
     to the folder as each ends. ``figures`` must be a module-level function (it is pickled)."""
     log = log or (lambda line: print(line, file=sys.stderr, flush=True))
     folder.mkdir(parents=True, exist_ok=True)
-    fingerprint = code_fingerprint()
+    # What the rows keep is part of the key: the figures function's own source.
+    fingerprint = (
+        code_fingerprint() + hashlib.sha256(inspect.getsource(figures).encode()).hexdigest()
+    )
     keys = [t.key(fingerprint) for t in tasks]
     cached = read_rows(folder)
     first = {k: t for k, t in zip(keys, tasks, strict=True)}

@@ -11,8 +11,11 @@ One process, interleaved repeats of:
   open-loop droop (one action per hour), no EV limits, the aggressive day at load scale 0.4,
   and with ``--write`` also ``write_day`` into a temporary folder.
 
-Prints each repeat's times, the median ratio (target <= 1.3x), the peak RSS (target <= 400 MB)
-and the RSS after each repeat (target: no growth). The hubs are sited once before timing.
+Times are this thread's CPU time (``_timing.clock``: OpenDSS solves in the calling thread), so
+a loaded machine does not inflate them. Prints each repeat's times, then each target and
+whether it is met: the median ratio (<= 1.3x), the peak RSS (<= 400 MB) and the growth of the
+RSS from the first repeat's end to the last's (no growth: < 20 MB, as ``bench_env.py`` judges
+it; a context per compile grew ~32 MB a day). The hubs are sited once before timing.
 """
 
 from __future__ import annotations
@@ -22,16 +25,25 @@ import gc
 import resource
 import statistics
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 import opendssdirect
 from _floor import compile_bare
+from _timing import clock
 
 from v2gctl.hubs import parse_hub_spec
 from v2gctl.resources import resolve_feeder
 from v2gctl.simulation import DaySimulator, Scenario, site_scenario_hubs
+
+TARGET_RATIO = 1.3
+TARGET_PEAK_MB = 400.0
+#: RSS growth over the repeats below which memory counts as not growing.
+TARGET_GROWTH_MB = 20.0
+
+
+def verdict(met: bool) -> str:
+    return "met" if met else "MISSED"
 
 
 def rss_mb() -> float:
@@ -108,31 +120,37 @@ def main() -> None:
     floor_dss.Basic.AllowChangeDir(False)
     ratios, rss, own_growth = [], [], []
     for k in range(args.repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         floor_day(floor_dss, master, scenario.hubs, lam, active, p_set, q_set)
-        floor = time.perf_counter() - t0
+        floor = clock() - t0
         gc.collect()
         before = rss_mb()
-        t0 = time.perf_counter()
+        t0 = clock()
         v2gctl_day(scenario, args.write)
-        day = time.perf_counter() - t0
+        day = clock() - t0
         gc.collect()
         rss.append(rss_mb())
         own_growth.append(rss[-1] - before)
         ratios.append(day / floor)
         print(
-            f"repeat {k}: floor {floor:.3f} s, v2gctl {day:.3f} s, "
-            f"ratio {ratios[-1]:.2f}x, RSS {rss[-1]:.0f} MB"
+            f"repeat {k}: floor {floor:.3f} s, v2gctl {day:.3f} s CPU "
+            f"({ratios[-1]:.2f}x), RSS {rss[-1]:.0f} MB"
         )
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    ratio = statistics.median(ratios)
+    growth = rss[-1] - rss[0]
     print(
-        f"median ratio {statistics.median(ratios):.2f}x (range {min(ratios):.2f} to "
-        f"{max(ratios):.2f}; target <= 1.3x)"
+        f"median ratio {ratio:.2f}x (range {min(ratios):.2f} to {max(ratios):.2f}; "
+        f"target <= {TARGET_RATIO}x: {verdict(ratio <= TARGET_RATIO)})"
     )
     print(
-        f"peak RSS {peak:.0f} MB (target <= 400 MB); RSS growth over the repeats "
-        f"{rss[-1] - rss[0]:+.0f} MB, of which during v2gctl's days {sum(own_growth[1:]):+.0f} MB "
-        "(target: none)"
+        f"peak RSS {peak:.0f} MB "
+        f"(target <= {TARGET_PEAK_MB:.0f} MB: {verdict(peak <= TARGET_PEAK_MB)})"
+    )
+    print(
+        f"RSS growth over {args.repeats} repeats {growth:+.0f} MB, of which during v2gctl's days "
+        f"{sum(own_growth[1:]):+.0f} MB (target: no growth, < {TARGET_GROWTH_MB:.0f} MB: "
+        f"{verdict(growth < TARGET_GROWTH_MB)})"
     )
 
 

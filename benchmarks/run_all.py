@@ -42,6 +42,10 @@ BENCHMARKS: dict[str, tuple[str, list[str]]] = {
     "csv": ("writing result tables: the row-at-a-time writer vs pandas", ["bench_csv.py"]),
     "oracle": ("a five-hub oracle day vs a none day", ["bench_oracle.py"]),
     "mpc": ("a five-hub mpc day vs an oracle day (load noise 0.05)", ["bench_mpc.py"]),
+    "big-feeder": (
+        "an IEEE 8500 day (20 hubs, no EV) vs its bare floor; peak RSS; RSS over repeats",
+        ["bench_big_feeder.py"],
+    ),
     "sweep": ("sweep throughput, 2 workers vs 1", ["bench_sweep.py"]),
     "training": ("SAC training steps/s on the feeder env vs a null env", ["bench_training.py"]),
     "day-training": (

@@ -169,3 +169,29 @@ def test_siting_solve_failure_is_one_short_error(ieee34_master, monkeypatch):
         SolveError, match=r"^hub siting: .* at load multiplier 1\.5 with the hubs idle"
     ):
         site_hubs(ieee34_master, 2, **SITE)
+
+
+@pytest.mark.parametrize(
+    "sited, median, word", [(2, 8, "beats"), (14, 14, "ties"), (0, 0, "ties"), (15, 14.5, "loses")]
+)
+def test_verdict_against_the_random_median(sited, median, word):
+    from v2gctl.siting_vs_random import verdict
+
+    assert verdict(sited, median) == word
+
+
+def test_the_doc_states_a_tie_with_its_evidence():
+    from v2gctl.feeders_doc import verdict_cell
+    from v2gctl.siting_vs_random import SitingDay, SwapResult
+
+    def day(sited, randoms):
+        figures = {"violation_hours": sited, "mean": 1.0, "min": 0.9, "node_min_pu": 0.8}
+        return SitingDay("aggressive", 1.0, ("1",), figures, {"violation_hours": randoms})
+
+    swap = SwapResult(496, ("2",), 14.0, None)
+    assert verdict_cell(day(14, (14, 14, 15)), swap) == (
+        "ties (14 h; best random 14 h; best of 496 one-swap placements 14 h)"
+    )
+    assert verdict_cell(day(0, (0, 0, 1))) == "ties (0 h: none can do better)"
+    assert verdict_cell(day(2, (8, 9, 7))) == "beats (2 vs 8 h)"
+    assert verdict_cell(day(9, (8, 8, 7))) == "loses (9 vs 8 h)"

@@ -180,39 +180,66 @@ def study_section(days: list[StudyDay], records: dict[DayTask, dict[str, Any]]) 
     return lines
 
 
+def verdict_cell(day: Any, swap: Any = None) -> str:
+    """The day's verdict against the random median, with the evidence for a tie: the best any
+    random placement reached and, where hours are left, the best placement one swap away."""
+    hours, median = day.sited["violation_hours"], day.median("violation_hours")
+    word = day.verdict()
+    if word != "ties":
+        return f"{word} ({hours:.0f} vs {median:g} h)"
+    if hours == 0:
+        return "ties (0 h: none can do better)"
+    text = f"ties ({hours:.0f} h; best random {min(day.random['violation_hours']):.0f} h"
+    if swap is not None:
+        text += f"; best of {swap.tried} one-swap placements {swap.violation_hours:.0f} h"
+    return text + ")"
+
+
 def siting_section(feeder: str, load_scales: tuple[float, ...], workers: int = 1) -> list[str]:
-    """Markdown: ``auto:N`` against random placements with droop, no EV limits (issue 16)."""
+    """Markdown: ``auto:N`` against random placements with droop, no EV limits (issue 16), with
+    a verdict per day against the random median."""
     import tempfile
 
-    from v2gctl.siting_vs_random import SitingSetup, compare_with_random
+    from v2gctl.siting_vs_random import SitingSetup, compare_with_random, one_swap_search
 
     study = STUDIES[feeder]
     setup = SitingSetup(feeder, study.hubs, profiles=PROFILES)
-    days = []
+    days, cells = [], []
     for scale in load_scales:
         with tempfile.TemporaryDirectory(prefix="siting-vs-random-") as folder:
-            days += compare_with_random(replace(setup, load_scale=scale), Path(folder), workers)
+            found = compare_with_random(replace(setup, load_scale=scale), Path(folder), workers)
+            for day in found:
+                swap = None
+                if day.verdict() == "ties" and day.sited["violation_hours"] > 0:
+                    swap = one_swap_search(setup, day, Path(folder) / "one-swap", workers)
+                cells.append(verdict_cell(day, swap))
+            days += found
     lines = [
         f"### `auto:{setup.count}` against {setup.draws} random placements",
         "",
         f"{setup.draws} placements of {setup.count} hubs drawn uniformly from the same "
         f"candidates (`siting.random_placements`, seed 0), each day with {setup.controller} "
         "and no EV limits; `python benchmarks/siting_vs_random.py [--load-scale X]` prints "
-        "the same sweep. Figures: auto · random median (random range).",
+        "the same sweep. Figures: auto · random median (random range). Verdict: auto's "
+        "violation hours against the random median (the criterion of issue 16); for a tie with "
+        "hours left, the best random placement and the best of every placement that swaps one "
+        "of auto's buses for another candidate (`siting_vs_random.one_swap_search`).",
         "",
-        "| day | auto buses | violation h | random with more h / equal | mean | min | node min |",
-        "|---|---|---|---|---|---|---|",
+        "| day | auto buses | violation h | random with more h / equal | verdict | mean | min "
+        "| node min |",
+        "|---|---|---|---|---|---|---|---|",
     ]
-    for day in days:
-        cells = [
+    for day, verdict in zip(days, cells, strict=True):
+        figures = [
             f"{day.sited[k]:{fmt}} · {day.median(k):{fmt}} "
             f"({min(day.random[k]):{fmt}}-{max(day.random[k]):{fmt}})"
             for k, fmt in (("violation_hours", ".0f"), ("mean", ".4f"), ("min", ".4f"),
                            ("node_min_pu", ".3f"))
         ]  # fmt: skip
         lines.append(
-            f"| {day.profile} × {day.load_scale:g} | {', '.join(day.buses)} | {cells[0]} | "
-            f"{day.fewer_hours_than()} / {day.equal_hours()} | {' | '.join(cells[1:])} |"
+            f"| {day.profile} × {day.load_scale:g} | {', '.join(day.buses)} | {figures[0]} | "
+            f"{day.fewer_hours_than()} / {day.equal_hours()} | {verdict} | "
+            f"{' | '.join(figures[1:])} |"
         )
     return [*lines, ""]
 

@@ -211,7 +211,9 @@ def siting_section(feeder: str, load_scales: tuple[float, ...], workers: int = 1
             for day in found:
                 swap = None
                 if day.verdict() == "ties" and day.sited["violation_hours"] > 0:
-                    swap = one_swap_search(setup, day, Path(folder) / "one-swap", workers)
+                    swap = one_swap_search(
+                        setup, day, Path(folder) / f"one-swap-{day.profile}", workers
+                    )
                 cells.append(verdict_cell(day, swap))
             days += found
     lines = [

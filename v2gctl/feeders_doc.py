@@ -1,14 +1,17 @@
 """Regenerate ``docs/feeders.md``: the controllers on the IEEE 123- and 8500-node feeders.
 
 Run ``python -m v2gctl.feeders_doc`` (``--output PATH`` to write elsewhere, ``--feeders
-ieee123`` for one). For each feeder it sites its hubs with ``auto:N`` (:mod:`v2gctl.siting`;
-IEEE 34 keeps the paper's five hubs), runs every controller of :data:`STUDIES` and the shared
-SAC policy with and without EV constraints on both shipped days
-(scaled where the feeder's nominal load asks for it), taps held as in the paper, and writes the
-day's figures over all nodes and over the primary nodes alone; on the feeders of
-:data:`SITING_SCALES` it also runs ``auto:N`` against random placements
-(:mod:`v2gctl.siting_vs_random`). Minutes on two cores (the
-8500-node days dominate); the output holds no timings, so it changes only with a number.
+ieee123`` for one, ``--workers 2`` for two processes, ``--folder DIR`` for the day cache). For
+each feeder it sites its hubs with ``auto:N`` (:mod:`v2gctl.siting`; IEEE 34 keeps the paper's
+five hubs), runs every controller of :data:`STUDIES` and the shared SAC policy with and without
+EV constraints on both shipped days (scaled where the feeder's nominal load asks for it), taps
+held as in the paper, and writes the day's figures over all nodes and over the primary nodes
+alone; on the feeders of :data:`SITING_SCALES` it also runs ``auto:N`` against random
+placements (:mod:`v2gctl.siting_vs_random`) and states a verdict per day. Every day goes
+through :mod:`v2gctl.day_rows`: kept in ``v2gctl-runs/feeders-doc/``, rerun only when its
+inputs or the code that computes it change. From nothing, about an hour of CPU (the oracle's
+IEEE 8500 days dominate); with every day kept, a few minutes (siting, the random placements).
+The output holds no timings, so it changes only with a number.
 """
 
 from __future__ import annotations
@@ -96,6 +99,11 @@ def day_figures(result: Any, base_kv: np.ndarray) -> dict[str, Any]:
     }
 
 
+#: Under a table with a failed row.
+FAILED_NOTE = (
+    "A failed row is a day stopped by its first solve error (the hour and λ above; the hub "
+    f"setpoints are in the error of its record in `{DEFAULT_FOLDER}/rows.jsonl`)."
+)
 #: The paper's four figures of a day.
 FOUR = ("mean", "min", "max", "violation_hours")
 
@@ -175,6 +183,8 @@ def study_section(days: list[StudyDay], records: dict[DayTask, dict[str, Any]]) 
             *(_row(label, records[task]) for label, task in day.rows),
             "",
         ]
+    if any(records[task]["error"] for day in days for _, task in day.rows):
+        lines += [FAILED_NOTE, ""]
     if study.left_out:
         lines += [f"Left out: {study.left_out}.", ""]
     return lines

@@ -45,13 +45,15 @@ SHARED_POLICY: OptionRow = ("sac policy=shared", "sac", (("policy", "shared"),))
 @dataclass(frozen=True)
 class FeederStudy:
     """One feeder's rows: hubs (N of ``auto:N``, or the buses), load scale, controllers, rows
-    run with options, and why any is left out."""
+    run with options, rows not run, and why any is left out."""
 
     feeder: str
     hubs: int | tuple[str, ...]
     load_scale: float
     controllers: tuple[str, ...]
     left_out: str = ""
+    #: (controller, EV-constrained) rows not run (the reason is in ``left_out``).
+    skipped: tuple[tuple[str, bool], ...] = ()
     option_rows: tuple[OptionRow, ...] = (SHARED_POLICY,)
     title: str = ""
 
@@ -145,7 +147,7 @@ def study_days(study: FeederStudy) -> list[StudyDay]:
         rows = []
         for ev in (False, True):
             case = replace(scenario, ev_constraints=ev)
-            for name in study.controllers:
+            for name in (c for c in study.controllers if (c, ev) not in study.skipped):
                 rows.append((ComparisonRow(name, ev, None).label, DayTask(case, name)))
             for label, controller, options in study.option_rows:
                 rows.append((f"{label} ({ev_label(ev)})", DayTask(case, controller, options)))

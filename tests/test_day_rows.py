@@ -95,3 +95,15 @@ def test_two_workers_give_the_records_of_one(tmp_path):
     two, _ = run(tmp_path / "two", workers=2)
     assert [r["figures"] for r in two] == [r["figures"] for r in one]
     assert json.loads((tmp_path / "two" / day_rows.ROWS_FILE).read_text().splitlines()[0])["key"]
+
+
+def test_the_figures_key_is_the_functions_code_not_its_place_in_the_file():
+    namespace: dict = {}
+    exec("def f(r, kv):\n    return {'n': len(kv)}\n", namespace)
+    moved: dict = {}
+    exec("\n\n\ndef f(r, kv):\n    return {'n': len(kv)}\n", moved)
+    other: dict = {}
+    exec("def f(r, kv):\n    return {'n': len(kv) + 1}\n", other)
+    digest = day_rows.code_digest
+    assert digest(namespace["f"].__code__) == digest(moved["f"].__code__)
+    assert digest(namespace["f"].__code__) != digest(other["f"].__code__)

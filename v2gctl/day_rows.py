@@ -5,7 +5,7 @@ its figures kept in a run folder, and reused until its inputs or the code that c
 oracle on IEEE 8500); a rerun after an unrelated change, or after one that was cut short, must
 not pay them again. A row's key hashes its task (scenario, controller, options) with the
 :func:`code_fingerprint` (the package's sources that shape a day's numbers, the shipped data,
-the library versions) and the source of the function that takes the row's figures: a change
+the library versions) and the compiled code of the function that takes the row's figures: a change
 there recomputes every row, and nothing else does. Finished rows are appended to
 ``FOLDER/rows.jsonl`` as each ends; :func:`run_rows` runs the missing ones in up to ``workers``
 processes (spawned, one thread each), longest first, with a progress line per row on stderr.
@@ -14,11 +14,11 @@ processes (spawned, one thread each), longest first, with a progress line per ro
 from __future__ import annotations
 
 import hashlib
-import inspect
 import json
 import os
 import sys
 import time
+import types
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
@@ -104,6 +104,17 @@ def code_fingerprint() -> str:
         except PackageNotFoundError:
             digest.update(f"{dist}=none".encode())
     return digest.hexdigest()[:20]
+
+
+def code_digest(code: types.CodeType) -> bytes:
+    """A hash of a function's compiled code, not of where it sits in its file (its source,
+    read again while the file is edited, can be another function's lines)."""
+    parts = [code.co_code, repr((code.co_names, code.co_varnames)).encode()]
+    for const in code.co_consts:
+        parts.append(
+            code_digest(const) if isinstance(const, types.CodeType) else repr(const).encode()
+        )
+    return hashlib.sha256(b"\0".join(parts)).digest()
 
 
 def read_rows(folder: Path) -> dict[str, dict[str, Any]]:
@@ -197,10 +208,8 @@ def run_rows(
     to the folder as each ends. ``figures`` must be a module-level function (it is pickled)."""
     log = log or (lambda line: print(line, file=sys.stderr, flush=True))
     folder.mkdir(parents=True, exist_ok=True)
-    # What the rows keep is part of the key: the figures function's own source.
-    fingerprint = (
-        code_fingerprint() + hashlib.sha256(inspect.getsource(figures).encode()).hexdigest()
-    )
+    # What the rows keep is part of the key: the figures function's own code.
+    fingerprint = code_fingerprint() + code_digest(figures.__code__).hex()
     keys = [t.key(fingerprint) for t in tasks]
     cached = read_rows(folder)
     first = {k: t for k, t in zip(keys, tasks, strict=True)}

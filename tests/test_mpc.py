@@ -311,3 +311,19 @@ def test_the_greedy_stops_early_without_changing_the_first_hour(profile, fresh_p
         assert np.array_equal(got[0][0], got[1][0])
         saved += got[1][1] - got[0][1]
     assert saved > 0
+
+
+def test_a_planning_failure_names_the_hour_it_plans(monkeypatch, fresh_planner):
+    """The oracle plans the whole day before hour 0: its solve errors say which hour."""
+    from v2gctl.errors import SolveError
+    from v2gctl.optimal import plan as plan_module
+
+    planner = fresh_planner(DaySimulator(Scenario()))
+
+    def failing(engine, x):
+        raise SolveError("power flow did not converge (test)")
+
+    monkeypatch.setattr(plan_module, "solve_at", failing)
+    with pytest.raises(SolveError, match=rf"^planning hour {planner.first_hour}: power flow"):
+        planner.simulate({})
+

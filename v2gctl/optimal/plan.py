@@ -279,32 +279,36 @@ class DayPlanner:
             )
             supply = self.make_supply()
         need = set(required)
-        for hour in range(start, n_hours):
-            lam = float(self.profile.load_multiplier[hour])
-            if hour in self.active:
-                plan.states[hour] = copy.deepcopy(supply)
-            supply.start_hour(hour, float(self.profile.participation[hour]), 1.0)
-            view = supply.view()
-            plan.avail[hour] = None if view is None else np.array(view.p_discharge_avail_kw)
-            x = np.zeros(n2)
-            n = len(self.p_max)
-            if hour in self.active and hour in targets:
-                floor = max(targets[hour], self.target)
-                if self.charge_hours and view is not None and self._in_band(hour, floor):
-                    x = self.charge(hour, supply, floor)
-                else:
-                    limits = hour_limits(supply, self.p_max, self.q_max)
-                    x = self.solve(hour, limits, targets[hour])
-            dispatch = supply.limit(x[:n], x[n:])
-            x = np.concatenate([dispatch.p_kw, dispatch.q_kvar])
-            plan.x[hour] = x
-            self.engine.set_load_multiplier(lam)
-            plan.means[hour] = mean(solve_at(self.engine, x))
-            if hour in need and plan.means[hour] < self.threshold + FIXED_SLACK:
-                return None
-            if at_least is not None and hour in at_least[0] and plan.means[hour] < at_least[1]:
-                return None
-            supply.commit(dispatch, 1.0)
+        hour = start
+        try:
+            for hour in range(start, n_hours):
+                lam = float(self.profile.load_multiplier[hour])
+                if hour in self.active:
+                    plan.states[hour] = copy.deepcopy(supply)
+                supply.start_hour(hour, float(self.profile.participation[hour]), 1.0)
+                view = supply.view()
+                plan.avail[hour] = None if view is None else np.array(view.p_discharge_avail_kw)
+                x = np.zeros(n2)
+                n = len(self.p_max)
+                if hour in self.active and hour in targets:
+                    floor = max(targets[hour], self.target)
+                    if self.charge_hours and view is not None and self._in_band(hour, floor):
+                        x = self.charge(hour, supply, floor)
+                    else:
+                        limits = hour_limits(supply, self.p_max, self.q_max)
+                        x = self.solve(hour, limits, targets[hour])
+                dispatch = supply.limit(x[:n], x[n:])
+                x = np.concatenate([dispatch.p_kw, dispatch.q_kvar])
+                plan.x[hour] = x
+                self.engine.set_load_multiplier(lam)
+                plan.means[hour] = mean(solve_at(self.engine, x))
+                if hour in need and plan.means[hour] < self.threshold + FIXED_SLACK:
+                    return None
+                if at_least is not None and hour in at_least[0] and plan.means[hour] < at_least[1]:
+                    return None
+                supply.commit(dispatch, 1.0)
+        except SolveError as exc:  # name the hour being planned (the oracle plans before hour 0)
+            raise SolveError(f"planning hour {hour}: {exc}") from None
         plan.cost_kwh = float(supply.summary().get("energy_discharged_kwh", 0.0))
         return plan
 

@@ -326,4 +326,3 @@ def test_a_planning_failure_names_the_hour_it_plans(monkeypatch, fresh_planner):
     monkeypatch.setattr(plan_module, "solve_at", failing)
     with pytest.raises(SolveError, match=rf"^planning hour {planner.first_hour}: power flow"):
         planner.simulate({})
-

@@ -333,7 +333,14 @@ class DaySimulator:
         self, controller: Controller, hour: int, lam: float, v: np.ndarray, iteration: int
     ) -> np.ndarray:
         """The controller's clipped action on the voltages ``v``."""
-        obs = Observation(hour, lam, v, np.matmul(self._hub_mean, v), self.supply.view(), iteration)
+        obs = Observation(
+            hour=hour,
+            load_multiplier=lam,
+            node_voltages_pu=v,
+            hub_voltages_pu=self.hub_voltages(v),
+            fleet=self.supply.view(),
+            iteration=iteration,
+        )
         try:
             action = controller.act(obs)
         except V2GError:

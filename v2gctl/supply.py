@@ -85,8 +85,7 @@ class RatedSupply:
         return None
 
     def limit(self, p_req_kw: np.ndarray, q_req_kvar: np.ndarray) -> Dispatch:
-        # is_idle, inline (a call per solve): clipping would keep the zeros (and their signs).
-        if not (np.count_nonzero(p_req_kw) or np.count_nonzero(q_req_kvar)):
+        if is_idle(p_req_kw, q_req_kvar):  # clipping would keep the zeros (and their signs)
             return Dispatch(
                 np.array(p_req_kw, dtype=float), np.array(q_req_kvar, dtype=float), self._met
             )

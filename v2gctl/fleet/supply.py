@@ -268,8 +268,7 @@ class FleetSupply:
         return self._view
 
     def limit(self, p_req_kw: np.ndarray, q_req_kvar: np.ndarray) -> Dispatch:
-        # is_idle, inline (a call per solve): nothing asked, no capability needed.
-        if not (np.count_nonzero(p_req_kw) or np.count_nonzero(q_req_kvar)):
+        if is_idle(p_req_kw, q_req_kvar):  # nothing asked: no capability needed
             p, q = np.array(p_req_kw, dtype=float), np.array(q_req_kvar, dtype=float)
             return _Unasked(p, q, self._met if p.shape == self._met.shape else np.ones(p.shape))
         p, q, rho = allocation.hub_dispatch(

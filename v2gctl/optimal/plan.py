@@ -342,8 +342,8 @@ class DayPlanner:
                 m = mean(solve_at(self.engine, x))
             except SolveError:
                 # Past what the feeder can carry (IEEE 8500: twenty hubs charging in full at
-                # λ 0.27 has no power-flow solution): the engine is back at idle hubs; try half.
-                self.engine.set_load_multiplier(float(self.profile.load_multiplier[hour]))
+                # λ 0.27 has no power-flow solution): the engine is back at idle hubs and the
+                # same λ; try half.
                 share *= 0.5
                 continue
             if m >= want:

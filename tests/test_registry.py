@@ -118,3 +118,15 @@ def test_build_turns_a_plugin_crash_into_a_plugin_error(plugin_dist):
         registry.build("crash", None, {})
     with pytest.raises(ConfigError, match="curve='x'"):  # a ConfigError passes through as is
         registry.build("droop", None, {"curve": "x"})
+
+
+def test_an_upgraded_plugin_reports_its_new_version_in_the_same_process(plugin_dist):
+    """The registry keeps each distribution's name and version once read (a ``compare`` asks
+    about a hundred times); an upgrade in place installs a new dist-info folder, so it is seen."""
+    import shutil
+
+    root = plugin_dist("acme-up", "1.0", {"acme_up": GOOD}, {"up": "acme_up:Half"})
+    assert {i.name: i for i in registry.describe_all()}["up"].version == "1.0"
+    shutil.rmtree(root / "acme_up-1.0.dist-info")
+    plugin_dist("acme-up", "2.0", {}, {"up": "acme_up:Half"})
+    assert {i.name: i for i in registry.describe_all()}["up"].version == "2.0"

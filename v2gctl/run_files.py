@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import functools
 import io
 import json
 from pathlib import Path
@@ -21,17 +22,24 @@ from v2gctl.profiles import HOURS
 from v2gctl.simulation import DayResult
 
 
-def versions() -> dict[str, str]:
-    """Versions of v2gctl and the libraries that shape its numbers."""
+@functools.cache
+def _installed_versions() -> tuple[tuple[str, str], ...]:
+    """Read once per process: each lookup scans sys.path and parses a METADATA file, and a
+    ``compare`` writes a dozen days."""
     from importlib.metadata import PackageNotFoundError, version
 
-    out = {}
+    out = []
     for dist in ("v2gctl", "opendssdirect.py", "dss-python", "numpy", "pandas"):
         try:
-            out[dist] = version(dist)
+            out.append((dist, version(dist)))
         except PackageNotFoundError:
-            out[dist] = "not installed"
-    return out
+            out.append((dist, "not installed"))
+    return tuple(out)
+
+
+def versions() -> dict[str, str]:
+    """Versions of v2gctl and the libraries that shape its numbers."""
+    return dict(_installed_versions())
 
 
 def day_record(result: DayResult) -> dict[str, Any]:

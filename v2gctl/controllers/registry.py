@@ -44,12 +44,25 @@ class ControllerInfo:
         return dict(self.__dict__)
 
 
+#: (name, version) per installed distribution folder: each lookup parses the METADATA file
+#: (an email-format parse), and a ``compare`` asks about a hundred times.
+_ORIGINS: dict[str, tuple[str, str]] = {}
+
+
 def _origin(ep: EntryPoint) -> tuple[str, str]:
     """(distribution name, version) of an entry point, ``("unknown", "?")`` if not known."""
     dist = getattr(ep, "dist", None)
     if dist is None:
         return "unknown", "?"
-    return dist.metadata["Name"] or "unknown", dist.version or "?"
+    folder = getattr(dist, "_path", None)  # a dist-info folder is named after its version
+    key = None if folder is None else str(folder)
+    if key in _ORIGINS:
+        return _ORIGINS[key]
+    metadata = dist.metadata
+    origin = metadata["Name"] or "unknown", metadata["Version"] or "?"
+    if key is not None:
+        _ORIGINS[key] = origin
+    return origin
 
 
 def _grouped() -> dict[str, list[EntryPoint]]:

@@ -18,6 +18,15 @@ def summary_figures(result, base_kv):
     return {"hours": int(result.summary["violation_hours"]), "nodes": len(base_kv)}
 
 
+def dying_figures(result, base_kv):
+    """Figures whose worker dies on the droop day (as an out-of-memory kill would end it)."""
+    import os
+
+    if result.controller == "droop":
+        os._exit(1)
+    return summary_figures(result, base_kv)
+
+
 def run(folder, tasks=TASKS, **kw):
     lines = []
     records = run_rows(tasks, folder, summary_figures, log=lines.append, **kw)
@@ -95,6 +104,16 @@ def test_two_workers_give_the_records_of_one(tmp_path):
     two, _ = run(tmp_path / "two", workers=2)
     assert [r["figures"] for r in two] == [r["figures"] for r in one]
     assert json.loads((tmp_path / "two" / day_rows.ROWS_FILE).read_text().splitlines()[0])["key"]
+
+
+@pytest.mark.slow
+def test_a_dead_worker_fails_its_rows_without_caching_them(tmp_path):
+    records = run_rows(TASKS, tmp_path, dying_figures, workers=2, log=lambda line: None)
+    dead = [r for r in records if r["error"]]
+    assert dead and all(r["error"].startswith("worker failed:") for r in dead)
+    assert "droop" in {r["controller"] for r in dead}
+    kept = read_rows(tmp_path)  # only days that finished in a live worker are kept
+    assert all(not r["error"] for r in kept.values()) and len(kept) == 2 - len(dead)
 
 
 def test_the_figures_key_is_the_functions_code_not_its_place_in_the_file():

@@ -13,6 +13,7 @@ processes (spawned, one thread each), longest first, with a progress line per ro
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -20,7 +21,6 @@ import sys
 import time
 import types
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -143,12 +143,6 @@ _SIMULATORS: dict[Scenario, DaySimulator] = {}
 KEEP_SIMULATORS = 2
 
 
-def _start_worker() -> None:
-    from v2gctl.sweep.tasks import configure_worker
-
-    configure_worker()
-
-
 def run_day(task: DayTask, figures: Figures) -> dict[str, Any]:
     """Simulate ``task`` and return ``figures(result)``, or ``{"error": ...}``: never raises."""
     from v2gctl.sweep.tasks import describe_error, one_torch_thread
@@ -219,7 +213,8 @@ def run_rows(
 
     def finished(key: str, out: dict[str, Any]) -> None:
         record = {"key": key, **first[key].content(), **out}
-        _append(folder, record)
+        if not out.get("retry"):
+            _append(folder, record)
         cached[key] = record
         done = sum(k in cached for k in todo)
         status = f"failed: {out['error']}" if out["error"] else "ok"
@@ -232,13 +227,22 @@ def run_rows(
         for key in todo:
             finished(key, run_day(first[key], figures))
     else:
-        import multiprocessing
+        from v2gctl.sweep.executors import LocalExecutor
 
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(workers, mp_context=context, initializer=_start_worker) as pool:
-            pending = {pool.submit(run_day, first[k], figures): k for k in todo}
-            while pending:
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for future in done:
-                    finished(pending.pop(future), future.result())
+        keyed = {id(first[k]): k for k in todo}
+        LocalExecutor(workers).run_each(
+            functools.partial(run_day, figures=figures),
+            [first[k] for k in todo],
+            lambda task, out: finished(keyed[id(task)], out),
+            _worker_died,
+        )
     return [cached[k] for k in keys]
+
+
+def _worker_died(task: DayTask, exc: Exception) -> dict[str, Any]:
+    """The record of a day whose worker died (out of memory, a crash): not kept in the
+    cache, so the next run tries it again."""
+    from v2gctl.sweep.tasks import describe_error
+
+    return {"figures": None, "error": f"worker failed: {describe_error(exc)}", "cpu_seconds": 0.0,
+            "retry": True}  # fmt: skip

@@ -12,8 +12,8 @@ import contextlib
 import multiprocessing
 import os
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from typing import Any, Protocol
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from typing import Any, Protocol, TypeVar
 
 from v2gctl.errors import ConfigError
 from v2gctl.sweep import EXECUTORS
@@ -27,6 +27,7 @@ from v2gctl.sweep.tasks import (
 )
 
 OnResult = Callable[[dict[str, Any]], None]
+Item, Result = TypeVar("Item"), TypeVar("Result")
 RAY_HINT = "pip install 'v2gctl[ray]'"
 
 
@@ -104,33 +105,42 @@ class LocalExecutor:
             self._pool = None
 
     def run(self, tasks: Sequence[SweepTask], on_result: OnResult) -> None:
+        self.run_each(run_task, tasks, lambda _task, record: on_result(record), _failed_record)
+
+    def run_each(
+        self,
+        work: Callable[[Item], Result],
+        items: Sequence[Item],
+        on_result: Callable[[Item, Result], None],
+        on_worker_death: Callable[[Item, Exception], Result],
+    ) -> None:
+        """``work(item)`` for every item in the pool (``work`` and the items picklable);
+        ``on_result(item, result)`` in completion order. An item whose worker died (out of
+        memory, a crash) gets ``on_worker_death(item, error)`` instead: a dead worker breaks
+        the whole pool, so every item still pending gets it too."""
         owned = self._pool is None
         try:
             with _environment(THREAD_ENV):  # workers spawn lazily: inherit it at their start
                 pool = self._open()
-                futures: dict[Future[dict[str, Any]], SweepTask] = {
-                    pool.submit(run_task, task): task for task in tasks
-                }
+                futures = {pool.submit(work, item): item for item in items}
                 pending = set(futures)
                 while pending:
                     done, pending = wait(pending, return_when=FIRST_COMPLETED)
                     for future in done:
-                        on_result(_record(future, futures[future]))
+                        item = futures[future]
+                        try:
+                            result = future.result()
+                        except Exception as exc:
+                            result = on_worker_death(item, exc)
+                        on_result(item, result)
         finally:
             if owned:
                 self.close()
 
 
-def _record(future: Future[dict[str, Any]], task: SweepTask) -> dict[str, Any]:
-    """The task's record, or a failed one when its worker died (out of memory, a crash).
-
-    A dead worker breaks the whole pool: the tasks still pending are recorded as failed too,
-    and a re-run of the sweep runs them again.
-    """
-    try:
-        return future.result()
-    except Exception as exc:
-        return task_record(task, status="failed", error=f"worker failed: {describe_error(exc)}")
+def _failed_record(task: SweepTask, exc: Exception) -> dict[str, Any]:
+    """A task whose worker died is failed; a re-run of the sweep runs it again."""
+    return task_record(task, status="failed", error=f"worker failed: {describe_error(exc)}")
 
 
 @contextlib.contextmanager

@@ -297,9 +297,10 @@ class FleetSupply:
             moved = e_v2g if e_drive is None else e_v2g + e_drive
             soc1 = self._soc_step(*self._stored_kwh(), moved, v2g=True)
             soc_mean, throughput = 0.5 * (soc0 + soc1), np.abs(moved)
-        elif self.active and cfg.driving_kw != 0:  # no V2G energy: e_v2g + e_drive is e_drive
+        elif self.active and cfg.driving_kw != 0 and (drove := self._drive(dt_h)) is not None:
+            # No V2G energy: e_v2g + e_drive is e_drive.
             e_v2g = None
-            e_drive, soc1 = self._drive(dt_h)
+            e_drive, soc1 = drove
             soc_mean = np.add(soc0, soc1)
             soc_mean *= 0.5  # 0.5 * (soc0 + soc1)
             throughput = e_drive  # np.abs(e_drive): driving energy is never negative or -0.0
@@ -322,10 +323,14 @@ class FleetSupply:
                   self._plugged_in, self._hour)
         )  # fmt: skip
 
-    def _drive(self, dt_h: float) -> tuple[np.ndarray, np.ndarray]:
+    def _drive(self, dt_h: float) -> tuple[np.ndarray, np.ndarray] | None:
         """(driving energy, SOC after it) of an hour without V2G energy, in which only the
         absent EVs move: computed for them alone (the formulas are elementwise), the
-        plugged-in EVs' energy +0.0 and SOC kept exactly (as :meth:`_soc_step` keeps them)."""
+        plugged-in EVs' energy +0.0 and SOC kept exactly (as :meth:`_soc_step` keeps them).
+
+        ``None`` when no absent EV moves (each drives +0.0 and its SOC comes back exactly):
+        the hour is then one that moves nothing, as the afternoon is once every EV still
+        away sits at its driving floor."""
         if self._n_plugged == 0:  # everybody is away: the whole arrays
             e_drive = self._driving_kwh(dt_h)
             return e_drive, self._soc_step(*self._stored_kwh(), e_drive, v2g=False)
@@ -334,10 +339,15 @@ class FleetSupply:
         k = pack.k(self.soh.take(away))
         stored = k * pack.integral(soc)
         drive = self._drive_energy(k, stored, dt_h)
+        after = pack.soc_at(k, np.maximum(stored - drive, 0.0))
+        if not np.count_nonzero(drive) and not np.count_nonzero(np.not_equal(after, soc)):
+            # Nothing moves: the energies are +0.0 (drive >= +0.0) as None stands for, the
+            # SOC is soc0 and np.minimum(soc_lo, soc0) is soc_lo (soc_lo <= soc).
+            return None
         e_drive = np.zeros(soc0.shape)
         e_drive.put(away, drive)
         soc1 = soc0.copy()
-        soc1.put(away, pack.soc_at(k, np.maximum(stored - drive, 0.0)))
+        soc1.put(away, after)
         self.soc_lo = np.minimum(self.soc_lo, soc1)
         return e_drive, soc1
 

@@ -210,3 +210,59 @@ def test_the_fast_path_of_checked_action_is_the_full_check(n_hubs, values):
     fast = checked_action(action, n_hubs)
     assert fast.tobytes() == slow.tobytes() and fast is not action
     assert not np.shares_memory(fast, action)
+
+
+class _AlwaysMoving(FleetSupply):
+    """A fleet that never takes the shortcut of a driving hour in which nothing moves."""
+
+    @staticmethod
+    def _moves_nothing(drive, after, soc) -> bool:
+        return False
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    st.lists(st.sampled_from([0.0, 0.2, 0.4, 0.6, 0.9]), min_size=4, max_size=12),
+    st.sampled_from([8.0, 30.0, 60.0]),
+    st.integers(0, 2**32 - 1),
+)
+def test_a_driving_hour_that_moves_nothing_is_the_full_step(participation, driving_kw, seed):
+    """Once every absent EV sits at its driving floor, the hour commits as one that moves
+    nothing: the day is byte for byte the one the full driving step gives (V2G in between)."""
+    import dataclasses
+
+    cfg = dataclasses.replace(load_fleet("default"), driving_kw=driving_kw, evs_per_hub=20)
+    hubs = (Hub("890", 500.0, 400.0), Hub("844", 500.0, 400.0))
+    days = []
+    for kind in (FleetSupply, _AlwaysMoving):
+        supply = kind(cfg, hubs, seed=seed % 1000)
+        for hour, share in enumerate(participation * 2):
+            supply.start_hour(hour, share, 1.0)
+            p = np.array([150.0, -90.0]) if hour % 7 == 3 else np.zeros(2)
+            supply.commit(supply.limit(p, np.zeros(2)), 1.0)
+        days.append(supply)
+    fast, full = days
+    for key, values in full.hourly_columns().items():
+        assert fast.hourly_columns()[key].tobytes() == values.tobytes(), key
+    assert fast.summary() == full.summary()
+    for name in ("soc", "soh", "soc_lo", "soc_hi"):
+        assert getattr(fast, name).tobytes() == getattr(full, name).tobytes(), name
+    assert fast.wear.u_cal.tobytes() == full.wear.u_cal.tobytes()
+    assert fast.wear.u_cyc.tobytes() == full.wear.u_cyc.tobytes()
+
+
+def test_the_afternoon_of_a_default_fleet_moves_nothing():
+    """The shortcut above is taken where it was made for (mild day, every EV still away at
+    its floor from hour 17): the test before compares it, this one shows it is used."""
+    from v2gctl.profiles import load_profile
+
+    hubs = (Hub("890", 500.0, 400.0),)
+    supply = FleetSupply(load_fleet("default"), hubs, seed=0)
+    idle = supply.limit(np.zeros(1), np.zeros(1))
+    kept = []
+    for hour, share in enumerate(load_profile("mild").participation):
+        supply.start_hour(hour, float(share), 1.0)
+        soc = supply.soc
+        supply.commit(idle, 1.0)
+        kept.append(supply.soc is soc)
+    assert kept[17:23] == [True] * 6 and not any(kept[6:12])

@@ -340,9 +340,7 @@ class FleetSupply:
         stored = k * pack.integral(soc)
         drive = self._drive_energy(k, stored, dt_h)
         after = pack.soc_at(k, np.maximum(stored - drive, 0.0))
-        if not np.count_nonzero(drive) and not np.count_nonzero(np.not_equal(after, soc)):
-            # Nothing moves: the energies are +0.0 (drive >= +0.0) as None stands for, the
-            # SOC is soc0 and np.minimum(soc_lo, soc0) is soc_lo (soc_lo <= soc).
+        if self._moves_nothing(drive, after, soc):
             return None
         e_drive = np.zeros(soc0.shape)
         e_drive.put(away, drive)
@@ -350,6 +348,15 @@ class FleetSupply:
         soc1.put(away, after)
         self.soc_lo = np.minimum(self.soc_lo, soc1)
         return e_drive, soc1
+
+    @staticmethod
+    def _moves_nothing(drive: np.ndarray, after: np.ndarray, soc: np.ndarray) -> bool:
+        """Whether the absent EVs, driving ``drive`` kWh from ``soc`` to ``after``, move
+        nothing: every energy is then +0.0 (``drive >= +0.0``), as an hour's ``None`` stands
+        for, the SOC array stays the very one it was and ``np.minimum(soc_lo, soc)`` is
+        ``soc_lo`` (``soc_lo <= soc``): the hour ages as one in which nothing moves (nan
+        never equals itself: it moves)."""
+        return not np.count_nonzero(drive) and not np.count_nonzero(np.not_equal(after, soc))
 
     def _soc_step(
         self, k: np.ndarray, stored: np.ndarray, moved: np.ndarray, *, v2g: bool

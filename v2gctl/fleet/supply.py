@@ -355,7 +355,9 @@ class FleetSupply:
         nothing: every energy is then +0.0 (``drive >= +0.0``), as an hour's ``None`` stands
         for, the SOC array stays the very one it was and ``np.minimum(soc_lo, soc)`` is
         ``soc_lo`` (``soc_lo <= soc``): the hour ages as one in which nothing moves (nan
-        never equals itself: it moves)."""
+        never equals itself: it moves). Its cycle step is skipped as
+        :func:`~v2gctl.fleet.ageing._moves_no_charge` skips it for SOCs inside [0, 1], where
+        the fleet keeps them (drawn inside, driving only lowers them, V2G caps them at 1)."""
         return not np.count_nonzero(drive) and not np.count_nonzero(np.not_equal(after, soc))
 
     def _soc_step(

@@ -71,8 +71,11 @@ def measure(args: list[str]) -> dict[str, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--only", default="", help="run only the pairs whose label has this")
     args = parser.parse_args()
     for label, (test, reference, target) in PAIRS.items():
+        if args.only and args.only not in label:
+            continue
         runs: dict[str, list[dict[str, float]]] = {"test": [], "reference": []}
         for _ in range(args.rounds):
             runs["test"].append(measure(test))

@@ -143,8 +143,7 @@ class MPC(Controller):
 
     def _get_planner(self) -> Any:
         if self._planner is None:
-            from v2gctl.optimal.forecast import planning_engine
-            from v2gctl.optimal.plan import DayPlanner
+            from v2gctl.optimal.plan import DayPlanner, shared_planning
             from v2gctl.supply import RatedSupply
 
             ctx = self.context
@@ -152,8 +151,9 @@ class MPC(Controller):
                 from v2gctl.fleet import load_fleet
 
                 self._fleet_cfg = load_fleet(ctx.fleet)
+            shared = shared_planning(ctx)  # the oracle's too, where one runs in the process
             self._planner = DayPlanner(
-                planning_engine(ctx),
+                shared.engine,
                 ctx.profile,  # type: ignore[arg-type]
                 self.p_max,
                 self.q_max,
@@ -167,5 +167,7 @@ class MPC(Controller):
                 first_hour_only=True,
                 level_steps=LEVEL_STEPS,
                 protect_fixed=True,
+                sensitivities=shared.sensitivities,
+                solved=shared.solved,
             )
         return self._planner

@@ -114,7 +114,6 @@ class Oracle(Controller):
         self.charge = parse_switch("oracle", "charge", options.get("charge", "yes"))
         self.p_max = np.array([h.p_max_kw for h in context.hubs], dtype=float)
         self.q_max = np.array([h.q_max_kvar for h in context.hubs], dtype=float)
-        self._engine: Any = None
         self._plans: dict[int, Any] = {}
         self.plan: Any = None
         #: Hours re-solved because the observed fleet differed from the planned one.
@@ -130,17 +129,13 @@ class Oracle(Controller):
         return actual(seed) if callable(actual) else self.context.profile
 
     def planner(self, seed: int, *, charge: bool = False) -> Any:
-        from v2gctl.optimal.plan import DayPlanner
+        from v2gctl.optimal.plan import DayPlanner, shared_planning
 
-        if self._engine is None:
-            from v2gctl.optimal.forecast import planning_engine
-            from v2gctl.optimal.sensitivity import SensitivityCache
-
-            self._engine = planning_engine(self.context)
-            self._sensitivities = SensitivityCache()
-            self._solved: dict = {}  # the two planners of a day meet many of the same hours
+        # The two planners of a day, every day and the process's mpc share one engine and
+        # what is solved on it (they meet many of the same hours).
+        shared = shared_planning(self.context)
         return DayPlanner(
-            self._engine,
+            shared.engine,
             self.day(seed),
             self.p_max,
             self.q_max,
@@ -150,8 +145,8 @@ class Oracle(Controller):
             v_max=self.v_max,
             objective=self.objective,
             charge=charge,
-            sensitivities=self._sensitivities,
-            solved=self._solved,
+            sensitivities=shared.sensitivities,
+            solved=shared.solved,
         )
 
     def _best_plan(self, seed: int) -> Any:

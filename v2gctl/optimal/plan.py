@@ -66,6 +66,8 @@ SOLVED_ENTRIES = 50_000
 #: ``table``: fewest violation hours, then the highest hourly-mean minimum, then the least
 #: energy; ``hours``: fewest violation hours, then the least energy.
 OBJECTIVES = ("table", "hours")
+#: Feeder set-ups whose planning engine a process keeps (:func:`shared_planning`).
+SHARED_SETUPS = 2
 
 
 @dataclass
@@ -128,6 +130,38 @@ def _limits_key(limits: HourLimits) -> tuple:
     s_cap = None if limits.s_cap is None else limits.s_cap.tobytes()
     arrays = (limits.p_lo, limits.p_hi, limits.q_max)
     return (*(a.tobytes() for a in arrays), s_cap, limits.eta, limits.apparent)
+
+
+@dataclass
+class Planning:
+    """What every planner on one feeder set-up shares: the engine, the Jacobians measured
+    on it and the hour solutions found on it (keyed by everything the SLP reads)."""
+
+    engine: FeederEngine
+    sensitivities: SensitivityCache = field(default_factory=SensitivityCache)
+    solved: dict[tuple, np.ndarray] = field(default_factory=dict)
+
+
+_SHARED: dict[tuple, Planning] = {}
+
+
+def shared_planning(context: Any) -> Planning:
+    """The process's planning engine and memo for the context's feeder, regulators, hubs and
+    hub model (a new one the first time): every oracle and ``mpc`` of a ``compare`` or a
+    sweep plans on one engine and reuses each other's hour solutions where an hour's inputs
+    are the same (the oracle's no-EV day solves the very hours ``mpc`` solves), instead of
+    compiling one engine and solving them again per controller. The last
+    :data:`SHARED_SETUPS` set-ups are kept."""
+    from v2gctl.optimal.forecast import planning_engine
+
+    key = (context.feeder, context.regulators, context.hub_buses, context.hub_vminpu)
+    planning = _SHARED.pop(key, None)
+    if planning is None:
+        planning = Planning(planning_engine(context))
+    _SHARED[key] = planning  # the most recent last
+    while len(_SHARED) > SHARED_SETUPS:
+        del _SHARED[next(iter(_SHARED))]
+    return planning
 
 
 class DayPlanner:
@@ -380,6 +414,11 @@ class DayPlanner:
             if best.means[h] >= self.threshold + FIXED_SLACK:
                 want = max(want, self.target)
             targets[h] = MAXIMISE if want >= best.means[h] - 1e-5 else want
+            if targets[h] != MAXIMISE:
+                # From idle, not from the hour's maximum: the least energy is found as fast
+                # (both crawl along the target), and an hour that is only fixed is then the
+                # very problem ``objective=hours`` and ``mpc`` solve (one memo entry).
+                self._warm.pop(h, None)
         plan = self.simulate(targets)
         assert plan is not None
         return plan

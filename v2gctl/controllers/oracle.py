@@ -150,14 +150,15 @@ class Oracle(Controller):
         )
 
     def _best_plan(self, seed: int) -> Any:
-        """The day's plan; with charging allowed, the better of with and without."""
-        plan = self.planner(seed).plan()
+        """The day's plan; with charging allowed, the better of with and without (the
+        charging plan first: the other's water level stops once it cannot win)."""
         if not (self.charge and self.context.ev_constraints):
-            return plan
+            return self.planner(seed).plan()
         charging = self.planner(seed, charge=True)
         if not charging.may_charge():  # it would plan the same day again
-            return plan
+            return self.planner(seed).plan()
         charged = charging.plan()
+        plan = self.planner(seed).plan(rival=charged)
         hours = list(range(len(plan.means)))
         key = (self.threshold, self.objective, hours)
         return charged if charged.score(*key) <= plan.score(*key) else plan

@@ -387,12 +387,29 @@ class DayPlanner:
         return np.zeros(2 * n)
 
     # -- planning ------------------------------------------------------------------------
-    def plan(self) -> DayPlan:
-        """The day's plan (see the module docstring)."""
+    def plan(self, rival: DayPlan | None = None) -> DayPlan:
+        """The day's plan (see the module docstring).
+
+        ``rival``: a plan of the same day the caller keeps unless this one scores better
+        (``table``): the water level then stops once its upper bracket is at or below the
+        rival's minimum with no fewer violation hours, since from there this plan can
+        only lose (the caller's choice is the same; this plan's own level is left short).
+        """
         coupled = self.make_supply().view() is not None
+        self._rival = rival
         plan = self._plan_coupled() if coupled else self._plan_independent()
         plan.simulations = self.simulations
         return plan
+
+    def _rival_floor(self, plan: DayPlan) -> float:
+        """The level at or below which the water level of ``plan`` cannot beat the rival
+        (``-inf``: it may, or there is none)."""
+        rival = getattr(self, "_rival", None)
+        if rival is None or self.objective != "table":
+            return -np.inf
+        if np.sum(rival.means < self.threshold) > np.sum(plan.means < self.threshold):
+            return -np.inf
+        return float(rival.means.min())
 
     def _inactive_floor(self) -> float:
         """The lowest hourly mean the hubs cannot touch (hours outside the V2G window)."""
@@ -483,7 +500,10 @@ class DayPlanner:
         start = min(lifted)
         required = [h for h in fixed if h >= start]
         best = plan
+        give_up = self._rival_floor(plan) if rest == [] else -np.inf
         for _ in range(self.level_steps):
+            if hi <= give_up:
+                break
             level = 0.5 * (lo + hi)
             floor = level + LEVEL_MARGIN
             targets = {h: (max(self.target, floor) if rest == [] else self.target) for h in fixed}

@@ -46,7 +46,14 @@ import numpy as np
 from v2gctl.engine import FeederEngine
 from v2gctl.errors import SolveError
 from v2gctl.optimal.sensitivity import SensitivityCache, solve_at
-from v2gctl.optimal.slp import POLYGON, HourLimits, mean, solve_hour
+from v2gctl.optimal.slp import (
+    POLYGON,
+    VIOLATION_TOL,
+    HourLimits,
+    mean,
+    solve_hour,
+    violation,
+)
 from v2gctl.profiles import DayProfile
 from v2gctl.supply import HubSupply
 
@@ -273,7 +280,11 @@ class DayPlanner:
         cap = np.maximum(self.v_max, v_idle)
         cache = self.sensitivities
         sol = solve_hour(self.engine, limits, target, cap, x0, sensitivities=cache)
-        if x0 is not None and sol.violation > 1e-6 and x0.any():
+        # A warm start that ends worse than the idle hubs is trapped: solve from idle too.
+        # (Re-solving every warm answer short of its target from idle, as before, found the
+        # same violation to ~1e-8 pu, OpenDSS's own noise, at ~5 ms each.)
+        idle = violation(v_idle, target, cap) + VIOLATION_TOL
+        if x0 is not None and sol.violation > max(idle, 1e-6) and x0.any():
             cold = solve_hour(self.engine, limits, target, cap, None, sensitivities=cache)
             if (cold.violation, cold.cost) < (sol.violation, sol.cost):
                 sol = cold

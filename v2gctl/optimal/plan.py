@@ -187,8 +187,7 @@ class DayPlanner:
         hour_kwh: the battery kWh one violation hour is worth (``None``: any number).
         first_hour: the first hour the plan may act in (earlier hours stay idle).
         first_hour_only: only the first hour's setpoints will be used (a receding-horizon
-            controller): work that cannot change them is skipped (the plan's means after
-            the last active hour are left at 0).
+            controller): work that cannot change them is skipped.
         level_steps: bisection steps of the water level.
         protect_fixed: lift unfixed hours only once no fixed hour lies ahead (a plan on a
             forecast cannot count on the energy its fixed hours were planned to leave).
@@ -326,11 +325,8 @@ class DayPlanner:
             supply = self.make_supply()
         need = set(required)
         hour = start
-        # Only the first hour's setpoints will be used: the idle hours after the last active
-        # one change no decision (nor the energy), so they are not simulated.
-        end = max(self.active, default=start) + 1 if self.first_hour_only else n_hours
         try:
-            for hour in range(start, end):
+            for hour in range(start, n_hours):
                 lam = float(self.profile.load_multiplier[hour])
                 if hour in self.active:
                     plan.states[hour] = copy.deepcopy(supply)

@@ -153,15 +153,30 @@ _SHARED: dict[tuple, Planning] = {}
 
 
 def shared_planning(context: Any) -> Planning:
-    """The process's planning engine and memo for the context's feeder, regulators, hubs and
-    hub model (a new one the first time): every oracle and ``mpc`` of a ``compare`` or a
-    sweep plans on one engine and reuses each other's hour solutions where an hour's inputs
+    """The engine and memo of every planner on the context's scenario: its feeder,
+    regulators, hubs, hub model, EV setting and day (a new one the first time).
+
+    The oracle's and ``mpc``'s rows of a ``compare`` (and the oracle's days of a sweep)
+    then plan on one engine and reuse each other's hour solutions where an hour's inputs
     are the same (the oracle's no-EV day solves the very hours ``mpc`` solves), instead of
-    compiling one engine and solving them again per controller. The last
-    :data:`SHARED_SETUPS` set-ups are kept."""
+    compiling an engine and solving them again per controller. Nothing is shared across
+    scenarios: a plan's bisection decisions turn on ~1e-7 pu, which another history of
+    solves on the engine moves, so a scenario's rows do not depend on the scenarios run
+    before it in the process. The last :data:`SHARED_SETUPS` scenarios are kept.
+    """
     from v2gctl.optimal.forecast import planning_engine
 
-    key = (context.feeder, context.regulators, context.hub_buses, context.hub_vminpu)
+    day = context.profile
+    arrays = () if day is None else (day.load_multiplier, day.participation, day.v2g_active)
+    key = (
+        context.feeder,
+        context.regulators,
+        context.hub_buses,
+        context.hub_vminpu,
+        context.ev_constraints,
+        context.fleet,
+        *(np.asarray(a, dtype=float).tobytes() for a in arrays),
+    )
     planning = _SHARED.pop(key, None)
     if planning is None:
         planning = Planning(planning_engine(context))

@@ -417,9 +417,9 @@ class DayPlanner:
         """The day's plan (see the module docstring).
 
         ``rival``: a plan of the same day the caller keeps unless this one scores better
-        (``table``): the water level then stops once its upper bracket is at or below the
-        rival's minimum with no fewer violation hours, since from there this plan can
-        only lose (the caller's choice is the same; this plan's own level is left short).
+        (``table``). The water level then tries first the level this plan needs to reach
+        the rival's minimum, and stops where it cannot (the caller's choice is the same;
+        the losing plan's own level is left short).
         """
         coupled = self.make_supply().view() is not None
         self._rival = rival
@@ -427,15 +427,16 @@ class DayPlanner:
         plan.simulations = self.simulations
         return plan
 
-    def _rival_floor(self, plan: DayPlan) -> float:
-        """The level at or below which the water level of ``plan`` cannot beat the rival
-        (``-inf``: it may, or there is none)."""
+    def _rival_level(self, plan: DayPlan) -> float:
+        """The water level below which ``plan`` cannot reach the rival's minimum with no
+        fewer violation hours (its minimum is its level plus the margin it aims above, to
+        the SLP's tolerance); ``-inf`` without a rival, or where it may win on hours."""
         rival = getattr(self, "_rival", None)
         if rival is None or self.objective != "table":
             return -np.inf
         if np.sum(rival.means < self.threshold) > np.sum(plan.means < self.threshold):
             return -np.inf
-        return float(rival.means.min())
+        return float(rival.means.min()) - 4 * LEVEL_MARGIN
 
     def _inactive_floor(self) -> float:
         """The lowest hourly mean the hubs cannot touch (hours outside the V2G window)."""
@@ -525,19 +526,28 @@ class DayPlanner:
         lo, hi = min(plan.means[h] for h in lifted), min(ceiling, self.v_max)
         start = min(lifted)
         required = [h for h in fixed if h >= start]
-        best = plan
-        give_up = self._rival_floor(plan) if rest == [] else -np.inf
-        for _ in range(self.level_steps):
-            if hi <= give_up:
-                break
-            level = 0.5 * (lo + hi)
+
+        def reached(level: float) -> DayPlan | None:
+            """The day with its floor at ``level``, if every lifted hour reaches it."""
             floor = level + LEVEL_MARGIN
             targets = {h: (max(self.target, floor) if rest == [] else self.target) for h in fixed}
             targets.update({h: max(targets.get(h, floor), floor) for h in lifted})
             got = self.simulate(
                 targets, base=plan, start=start, required=required, at_least=(lifted, level)
             )
-            if got is not None and min(got.means[h] for h in lifted) >= level:
+            return got if got is not None and min(got.means[h] for h in lifted) >= level else None
+
+        best = plan
+        need = self._rival_level(plan) if rest == [] else -np.inf
+        if lo < need < hi:  # below it the plan loses: try it first
+            got = reached(need)
+            if got is None:
+                return best
+            best, lo = got, need
+        for _ in range(self.level_steps):
+            level = 0.5 * (lo + hi)
+            got = reached(level)
+            if got is not None:
                 best, lo = got, level
             else:
                 hi = level

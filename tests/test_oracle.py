@@ -154,3 +154,58 @@ def test_no_hour_to_charge_means_the_charging_plan_is_the_same_day(fresh_planner
     assert np.array_equal(charged.x, plans["aggressive", False][1].x)
     may, charged = plans["mild", True]
     assert may and (charged.x[:, 0] < 0).any()
+
+
+def test_the_losing_plan_stops_short_and_the_oracle_keeps_the_same_plan(fresh_planner):
+    """Given the charging plan as its rival, the plan without charging stops its water level
+    where it cannot reach the rival's Min (one day replay here instead of ten) and still
+    loses to it, as the full plan does: the oracle's choice is the same."""
+    sim = DaySimulator(Scenario(profile="mild", ev_constraints=True))
+    charged = fresh_planner(sim, charge=True).plan()
+    full = fresh_planner(sim).plan()
+    short = fresh_planner(sim).plan(rival=charged)
+    hours = list(range(len(full.means)))
+    score = {
+        name: p.score(0.95, "table", hours)
+        for name, p in {"charged": charged, "full": full, "short": short}.items()
+    }
+    assert score["charged"] <= score["full"] and score["charged"] <= score["short"]
+    assert score["short"][0] == score["full"][0]  # the hours are the greedy's, kept
+    assert short.simulations < full.simulations
+
+
+def test_planners_share_an_engine_per_scenario_only():
+    """Every oracle and mpc of one scenario (and EV setting) plans on one engine and memo;
+    another day, EV setting or hub set gets its own, so a scenario's rows do not depend on
+    what ran before it in the process."""
+    from v2gctl.optimal.plan import shared_planning
+
+    def planning(**kw):
+        return shared_planning(DaySimulator(Scenario(**kw)).context())
+
+    first = planning(profile="mild", ev_constraints=False)
+    assert planning(profile="mild", ev_constraints=False) is first
+    assert planning(profile="mild", ev_constraints=True) is not first
+    assert planning(profile="aggressive", ev_constraints=False) is not first
+
+
+def test_the_no_ev_oracle_reuses_the_hours_mpc_solved(monkeypatch):
+    """After mpc's no-EV day, the oracle's no-EV day solves only what mpc did not: each
+    hour it only fixes is mpc's own problem from idle (one memo entry), and the rows are
+    the oracle's alone run's to the table's digits."""
+    from v2gctl.optimal import plan as plan_module
+
+    calls = []
+    real = plan_module.solve_hour
+    monkeypatch.setattr(plan_module, "solve_hour", lambda *a, **k: calls.append(1) or real(*a, **k))
+    sim = DaySimulator(Scenario(profile="mild", ev_constraints=False, seed=3))
+    sim.run(sim.make_controller("mpc"), name="mpc")
+    calls.clear()
+    after_mpc = sim.run(sim.make_controller("oracle"), name="oracle").summary
+    shared = len(calls)
+    plan_module._SHARED.clear()
+    calls.clear()
+    alone = sim.run(sim.make_controller("oracle"), name="oracle").summary
+    assert len(calls) - shared >= 10  # of 34 here: the 14 hours it fixes
+    for key in ("violation_hours", "mean", "min", "max"):
+        assert round(after_mpc[key], 4) == round(alone[key], 4)

@@ -174,36 +174,41 @@ def test_the_losing_plan_stops_short_and_the_oracle_keeps_the_same_plan(fresh_pl
     assert short.simulations < full.simulations
 
 
-def test_planners_share_an_engine_per_scenario_only():
-    """Every oracle and mpc of one scenario (and EV setting) plans on one engine and memo;
-    another day, EV setting or hub set gets its own, so a scenario's rows do not depend on
-    what ran before it in the process."""
-    from v2gctl.optimal.plan import shared_planning
+def test_planners_share_an_engine_per_scenario_only_inside_a_comparison():
+    """Inside ``sharing_planning`` (a ``compare``) every oracle and mpc of one scenario and
+    EV setting plans on one engine and memo, another day, EV setting or hub set on its own;
+    outside, every controller on its own (a sweep task's row does not depend on the tasks
+    its worker ran before)."""
+    from v2gctl.optimal.plan import shared_planning, sharing_planning
 
     def planning(**kw):
         return shared_planning(DaySimulator(Scenario(**kw)).context())
 
-    first = planning(profile="mild", ev_constraints=False)
-    assert planning(profile="mild", ev_constraints=False) is first
-    assert planning(profile="mild", ev_constraints=True) is not first
-    assert planning(profile="aggressive", ev_constraints=False) is not first
+    with sharing_planning():
+        first = planning(profile="mild", ev_constraints=False)
+        assert planning(profile="mild", ev_constraints=False) is first
+        assert planning(profile="mild", ev_constraints=True) is not first
+        assert planning(profile="aggressive", ev_constraints=False) is not first
+        assert planning(profile="mild", hubs=("890", "844"), ev_constraints=False) is not first
+    assert planning(profile="mild", ev_constraints=False) is not first
+    assert planning(profile="mild", ev_constraints=False) is not planning(profile="mild")
 
 
 def test_the_no_ev_oracle_reuses_the_hours_mpc_solved(monkeypatch):
-    """After mpc's no-EV day, the oracle's no-EV day solves only what mpc did not: each
-    hour it only fixes is mpc's own problem from idle (one memo entry), and the rows are
-    the oracle's alone run's to the table's digits."""
+    """In a comparison, after mpc's no-EV day the oracle's no-EV day solves only what mpc
+    did not: each hour it only fixes is mpc's own problem from idle (one memo entry), and
+    the rows are the oracle's alone run's to the table's digits."""
     from v2gctl.optimal import plan as plan_module
 
     calls = []
     real = plan_module.solve_hour
     monkeypatch.setattr(plan_module, "solve_hour", lambda *a, **k: calls.append(1) or real(*a, **k))
     sim = DaySimulator(Scenario(profile="mild", ev_constraints=False, seed=3))
-    sim.run(sim.make_controller("mpc"), name="mpc")
-    calls.clear()
-    after_mpc = sim.run(sim.make_controller("oracle"), name="oracle").summary
+    with plan_module.sharing_planning():
+        sim.run(sim.make_controller("mpc"), name="mpc")
+        calls.clear()
+        after_mpc = sim.run(sim.make_controller("oracle"), name="oracle").summary
     shared = len(calls)
-    plan_module._SHARED.clear()
     calls.clear()
     alone = sim.run(sim.make_controller("oracle"), name="oracle").summary
     assert len(calls) - shared >= 10  # of 34 here: the 14 hours it fixes

@@ -175,6 +175,23 @@ def run_comparison(
     if controllers is None:
         controllers, notes = default_controllers()
     check_names(controllers)
+    from v2gctl.optimal.plan import sharing_planning
+
+    with sharing_planning():  # the oracle and mpc rows of an EV setting: one engine
+        rows = _run_rows(scenario, controllers, ev_settings, options, progress, notes)
+    notes.extend(reference_gaps(rows))
+    return Comparison(scenario, rows, notes)
+
+
+def _run_rows(
+    scenario: Scenario,
+    controllers: Sequence[str],
+    ev_settings: Sequence[bool],
+    options: Mapping[str, Mapping[str, str]] | None,
+    progress: Callable[[ComparisonRow], None] | None,
+    notes: list[str],
+) -> list[ComparisonRow]:
+    """Every controller under each EV setting (:func:`run_comparison`)."""
     rows: list[ComparisonRow] = []
     for ev in ev_settings:
         case = dataclasses.replace(scenario, ev_constraints=bool(ev))
@@ -208,8 +225,7 @@ def run_comparison(
             rows.append(row)
             if progress:
                 progress(row)
-    notes.extend(reference_gaps(rows))
-    return Comparison(scenario, rows, notes)
+    return rows
 
 
 # -- the oracle as the best possible row (v2gctl.controllers.oracle, docs/oracle.md) -------

@@ -151,7 +151,7 @@ class MPC(Controller):
                 from v2gctl.fleet import load_fleet
 
                 self._fleet_cfg = load_fleet(ctx.fleet)
-            shared = shared_planning(ctx)  # the oracle's too, where one runs in the process
+            shared = shared_planning(ctx)  # in a ``compare``, the oracle's too
             self._planner = DayPlanner(
                 shared.engine,
                 ctx.profile,  # type: ignore[arg-type]

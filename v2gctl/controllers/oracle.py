@@ -114,6 +114,7 @@ class Oracle(Controller):
         self.charge = parse_switch("oracle", "charge", options.get("charge", "yes"))
         self.p_max = np.array([h.p_max_kw for h in context.hubs], dtype=float)
         self.q_max = np.array([h.q_max_kvar for h in context.hubs], dtype=float)
+        self._planning: Any = None
         self._plans: dict[int, Any] = {}
         self.plan: Any = None
         #: Hours re-solved because the observed fleet differed from the planned one.
@@ -131,9 +132,11 @@ class Oracle(Controller):
     def planner(self, seed: int, *, charge: bool = False) -> Any:
         from v2gctl.optimal.plan import DayPlanner, shared_planning
 
-        # The two planners of a day, every day and the process's mpc share one engine and
-        # what is solved on it (they meet many of the same hours).
-        shared = shared_planning(self.context)
+        # The two planners of a day and every day share one engine and what is solved on it
+        # (they meet many of the same hours); in a ``compare``, mpc's too.
+        if self._planning is None:
+            self._planning = shared_planning(self.context)
+        shared = self._planning
         return DayPlanner(
             shared.engine,
             self.day(seed),

@@ -37,7 +37,8 @@ reference that no controller in this package beats, not a proven global optimum.
 from __future__ import annotations
 
 import copy
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -73,8 +74,6 @@ SOLVED_ENTRIES = 50_000
 #: ``table``: fewest violation hours, then the highest hourly-mean minimum, then the least
 #: energy; ``hours``: fewest violation hours, then the least energy.
 OBJECTIVES = ("table", "hours")
-#: Feeder set-ups whose planning engine a process keeps (:func:`shared_planning`).
-SHARED_SETUPS = 2
 
 
 @dataclass
@@ -149,23 +148,39 @@ class Planning:
     solved: dict[tuple, np.ndarray] = field(default_factory=dict)
 
 
-_SHARED: dict[tuple, Planning] = {}
+#: Scenario -> its planning, while :func:`sharing_planning` is open (``None``: not open).
+_SHARED: dict[tuple, Planning] | None = None
+
+
+@contextmanager
+def sharing_planning() -> Iterator[None]:
+    """Within: the oracles and ``mpc`` of one scenario (feeder, regulators, hubs, hub model,
+    EV setting, fleet and day) plan on one engine and reuse each other's hour solutions
+    where an hour's inputs are the same (the oracle's no-EV day solves the very hours
+    ``mpc`` solves), instead of compiling an engine and solving them again per controller;
+    ``compare`` opens one around its rows. Outside, each controller plans on its own engine.
+
+    Scoped, not process-wide: a plan's bisection decisions turn on ~1e-7 pu, which another
+    history of solves on the engine moves (sharing across the paper's scenarios moved the
+    five-hub aggressive EV oracle's Min by 2e-4), so a row must not depend on what else ran
+    in the process: a sweep's tasks, or another scenario's rows.
+    """
+    global _SHARED
+    outer = _SHARED
+    _SHARED = {} if outer is None else outer
+    try:
+        yield
+    finally:
+        _SHARED = outer
 
 
 def shared_planning(context: Any) -> Planning:
-    """The engine and memo of every planner on the context's scenario: its feeder,
-    regulators, hubs, hub model, EV setting and day (a new one the first time).
-
-    The oracle's and ``mpc``'s rows of a ``compare`` (and the oracle's days of a sweep)
-    then plan on one engine and reuse each other's hour solutions where an hour's inputs
-    are the same (the oracle's no-EV day solves the very hours ``mpc`` solves), instead of
-    compiling an engine and solving them again per controller. Nothing is shared across
-    scenarios: a plan's bisection decisions turn on ~1e-7 pu, which another history of
-    solves on the engine moves, so a scenario's rows do not depend on the scenarios run
-    before it in the process. The last :data:`SHARED_SETUPS` scenarios are kept.
-    """
+    """The planning of the context's scenario inside :func:`sharing_planning` (a new one
+    the first time); outside, a new one."""
     from v2gctl.optimal.forecast import planning_engine
 
+    if _SHARED is None:
+        return Planning(planning_engine(context))
     day = context.profile
     arrays = () if day is None else (day.load_multiplier, day.participation, day.v2g_active)
     key = (
@@ -177,13 +192,9 @@ def shared_planning(context: Any) -> Planning:
         context.fleet,
         *(np.asarray(a, dtype=float).tobytes() for a in arrays),
     )
-    planning = _SHARED.pop(key, None)
-    if planning is None:
-        planning = Planning(planning_engine(context))
-    _SHARED[key] = planning  # the most recent last
-    while len(_SHARED) > SHARED_SETUPS:
-        del _SHARED[next(iter(_SHARED))]
-    return planning
+    if key not in _SHARED:
+        _SHARED[key] = Planning(planning_engine(context))
+    return _SHARED[key]
 
 
 class DayPlanner:

@@ -13,7 +13,8 @@ is spent where it removes the most violation hours, and what is left lifts the w
 It may charge the EVs (``charge=yes``, the default) in hours that are in the band without the
 hubs, keeping them there: the day is planned with and without charging and the better plan
 kept, so charging never costs a violation hour (once, on a day with no such hour: both plans
-would be the same; the two planners share what they solve).
+would be the same; the two planners share what they solve). The charging plan comes first:
+the other's water level stops once it cannot reach that plan's Min.
 
 With forecast error (``--load-noise``, ``--participation-noise``) the oracle plans the day
 that actually happens: it alone reads ``context.extras["actual_day"]`` (seed -> the actual

@@ -140,8 +140,9 @@ def _limits_key(limits: HourLimits) -> tuple:
 
 @dataclass
 class Planning:
-    """What every planner on one feeder set-up shares: the engine, the Jacobians measured
-    on it and the hour solutions found on it (keyed by everything the SLP reads)."""
+    """What the planners of one scenario share (:func:`sharing_planning`): the engine, the
+    Jacobians measured on it and the hour solutions found on it (keyed by everything the SLP
+    reads)."""
 
     engine: FeederEngine
     sensitivities: SensitivityCache = field(default_factory=SensitivityCache)
@@ -262,6 +263,7 @@ class DayPlanner:
         self._solved: dict[tuple, np.ndarray] = {} if solved is None else solved
         self.sensitivities = SensitivityCache() if sensitivities is None else sensitivities
         self.simulations = 0
+        self._rival: DayPlan | None = None  # see plan()
 
     def restart(
         self, profile: DayProfile, make_supply: Callable[[], HubSupply], first_hour: int
@@ -442,7 +444,7 @@ class DayPlanner:
         """The water level below which ``plan`` cannot reach the rival's minimum with no
         fewer violation hours (its minimum is its level plus the margin it aims above, to
         the SLP's tolerance); ``-inf`` without a rival, or where it may win on hours."""
-        rival = getattr(self, "_rival", None)
+        rival = self._rival
         if rival is None or self.objective != "table":
             return -np.inf
         if np.sum(rival.means < self.threshold) > np.sum(plan.means < self.threshold):

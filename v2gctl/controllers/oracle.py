@@ -13,7 +13,8 @@ is spent where it removes the most violation hours, and what is left lifts the w
 It may charge the EVs (``charge=yes``, the default) in hours that are in the band without the
 hubs, keeping them there: the day is planned with and without charging and the better plan
 kept, so charging never costs a violation hour (once, on a day with no such hour: both plans
-would be the same; the two planners share what they solve).
+would be the same; the two planners share what they solve). The charging plan comes first:
+the other's water level stops once it cannot reach that plan's Min.
 
 With forecast error (``--load-noise``, ``--participation-noise``) the oracle plans the day
 that actually happens: it alone reads ``context.extras["actual_day"]`` (seed -> the actual
@@ -114,7 +115,7 @@ class Oracle(Controller):
         self.charge = parse_switch("oracle", "charge", options.get("charge", "yes"))
         self.p_max = np.array([h.p_max_kw for h in context.hubs], dtype=float)
         self.q_max = np.array([h.q_max_kvar for h in context.hubs], dtype=float)
-        self._engine: Any = None
+        self._planning: Any = None
         self._plans: dict[int, Any] = {}
         self.plan: Any = None
         #: Hours re-solved because the observed fleet differed from the planned one.
@@ -130,17 +131,15 @@ class Oracle(Controller):
         return actual(seed) if callable(actual) else self.context.profile
 
     def planner(self, seed: int, *, charge: bool = False) -> Any:
-        from v2gctl.optimal.plan import DayPlanner
+        from v2gctl.optimal.plan import DayPlanner, shared_planning
 
-        if self._engine is None:
-            from v2gctl.optimal.forecast import planning_engine
-            from v2gctl.optimal.sensitivity import SensitivityCache
-
-            self._engine = planning_engine(self.context)
-            self._sensitivities = SensitivityCache()
-            self._solved: dict = {}  # the two planners of a day meet many of the same hours
+        # The two planners of a day and every day share one engine and what is solved on it
+        # (they meet many of the same hours); in a ``compare``, mpc's too.
+        if self._planning is None:
+            self._planning = shared_planning(self.context)
+        shared = self._planning
         return DayPlanner(
-            self._engine,
+            shared.engine,
             self.day(seed),
             self.p_max,
             self.q_max,
@@ -150,19 +149,20 @@ class Oracle(Controller):
             v_max=self.v_max,
             objective=self.objective,
             charge=charge,
-            sensitivities=self._sensitivities,
-            solved=self._solved,
+            sensitivities=shared.sensitivities,
+            solved=shared.solved,
         )
 
     def _best_plan(self, seed: int) -> Any:
-        """The day's plan; with charging allowed, the better of with and without."""
-        plan = self.planner(seed).plan()
+        """The day's plan; with charging allowed, the better of with and without (the
+        charging plan first: the other's water level stops once it cannot win)."""
         if not (self.charge and self.context.ev_constraints):
-            return plan
+            return self.planner(seed).plan()
         charging = self.planner(seed, charge=True)
         if not charging.may_charge():  # it would plan the same day again
-            return plan
+            return self.planner(seed).plan()
         charged = charging.plan()
+        plan = self.planner(seed).plan(rival=charged)
         hours = list(range(len(plan.means)))
         key = (self.threshold, self.objective, hours)
         return charged if charged.score(*key) <= plan.score(*key) else plan

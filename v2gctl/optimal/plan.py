@@ -37,7 +37,8 @@ reference that no controller in this package beats, not a proven global optimum.
 from __future__ import annotations
 
 import copy
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -46,7 +47,14 @@ import numpy as np
 from v2gctl.engine import FeederEngine
 from v2gctl.errors import SolveError
 from v2gctl.optimal.sensitivity import SensitivityCache, solve_at
-from v2gctl.optimal.slp import POLYGON, HourLimits, mean, solve_hour
+from v2gctl.optimal.slp import (
+    POLYGON,
+    VIOLATION_TOL,
+    HourLimits,
+    mean,
+    solve_hour,
+    violation,
+)
 from v2gctl.profiles import DayProfile
 from v2gctl.supply import HubSupply
 
@@ -130,6 +138,66 @@ def _limits_key(limits: HourLimits) -> tuple:
     return (*(a.tobytes() for a in arrays), s_cap, limits.eta, limits.apparent)
 
 
+@dataclass
+class Planning:
+    """What the planners of one scenario share (:func:`sharing_planning`): the engine, the
+    Jacobians measured on it and the hour solutions found on it (keyed by everything the SLP
+    reads)."""
+
+    engine: FeederEngine
+    sensitivities: SensitivityCache = field(default_factory=SensitivityCache)
+    solved: dict[tuple, np.ndarray] = field(default_factory=dict)
+
+
+#: Scenario -> its planning, while :func:`sharing_planning` is open (``None``: not open).
+_SHARED: dict[tuple, Planning] | None = None
+
+
+@contextmanager
+def sharing_planning() -> Iterator[None]:
+    """Within: the oracles and ``mpc`` of one scenario (feeder, regulators, hubs, hub model,
+    EV setting, fleet and day) plan on one engine and reuse each other's hour solutions
+    where an hour's inputs are the same (the oracle's no-EV day solves the very hours
+    ``mpc`` solves), instead of compiling an engine and solving them again per controller;
+    ``compare`` opens one around its rows. Outside, each controller plans on its own engine.
+
+    Scoped, not process-wide: a plan's bisection decisions turn on ~1e-7 pu, which another
+    history of solves on the engine moves (sharing across the paper's scenarios moved the
+    five-hub aggressive EV oracle's Min by 2e-4), so a row must not depend on what else ran
+    in the process: a sweep's tasks, or another scenario's rows.
+    """
+    global _SHARED
+    outer = _SHARED
+    _SHARED = {} if outer is None else outer
+    try:
+        yield
+    finally:
+        _SHARED = outer
+
+
+def shared_planning(context: Any) -> Planning:
+    """The planning of the context's scenario inside :func:`sharing_planning` (a new one
+    the first time); outside, a new one."""
+    from v2gctl.optimal.forecast import planning_engine
+
+    if _SHARED is None:
+        return Planning(planning_engine(context))
+    day = context.profile
+    arrays = () if day is None else (day.load_multiplier, day.participation, day.v2g_active)
+    key = (
+        context.feeder,
+        context.regulators,
+        context.hub_buses,
+        context.hub_vminpu,
+        context.ev_constraints,
+        context.fleet,
+        *(np.asarray(a, dtype=float).tobytes() for a in arrays),
+    )
+    if key not in _SHARED:
+        _SHARED[key] = Planning(planning_engine(context))
+    return _SHARED[key]
+
+
 class DayPlanner:
     """Plans a day on a private engine and a private supply copy.
 
@@ -195,6 +263,7 @@ class DayPlanner:
         self._solved: dict[tuple, np.ndarray] = {} if solved is None else solved
         self.sensitivities = SensitivityCache() if sensitivities is None else sensitivities
         self.simulations = 0
+        self._rival: DayPlan | None = None  # see plan()
 
     def restart(
         self, profile: DayProfile, make_supply: Callable[[], HubSupply], first_hour: int
@@ -238,7 +307,11 @@ class DayPlanner:
         cap = np.maximum(self.v_max, v_idle)
         cache = self.sensitivities
         sol = solve_hour(self.engine, limits, target, cap, x0, sensitivities=cache)
-        if x0 is not None and sol.violation > 1e-6 and x0.any():
+        # A warm start that ends worse than the idle hubs is trapped: solve from idle too.
+        # (Re-solving every warm answer short of its target from idle, as before, found the
+        # same violation to ~1e-8 pu, OpenDSS's own noise, at ~5 ms each.)
+        idle = violation(v_idle, target, cap) + VIOLATION_TOL
+        if x0 is not None and sol.violation > max(idle, 1e-6) and x0.any():
             cold = solve_hour(self.engine, limits, target, cap, None, sensitivities=cache)
             if (cold.violation, cold.cost) < (sol.violation, sol.cost):
                 sol = cold
@@ -353,12 +426,30 @@ class DayPlanner:
         return np.zeros(2 * n)
 
     # -- planning ------------------------------------------------------------------------
-    def plan(self) -> DayPlan:
-        """The day's plan (see the module docstring)."""
+    def plan(self, rival: DayPlan | None = None) -> DayPlan:
+        """The day's plan (see the module docstring).
+
+        ``rival``: a plan of the same day the caller keeps unless this one scores better
+        (``table``). The water level then tries first the level this plan needs to reach
+        the rival's minimum, and stops where it cannot (the caller's choice is the same;
+        the losing plan's own level is left short).
+        """
         coupled = self.make_supply().view() is not None
+        self._rival = rival
         plan = self._plan_coupled() if coupled else self._plan_independent()
         plan.simulations = self.simulations
         return plan
+
+    def _rival_level(self, plan: DayPlan) -> float:
+        """The water level below which ``plan`` cannot reach the rival's minimum with no
+        fewer violation hours (its minimum is its level plus the margin it aims above, to
+        the SLP's tolerance); ``-inf`` without a rival, or where it may win on hours."""
+        rival = self._rival
+        if rival is None or self.objective != "table":
+            return -np.inf
+        if np.sum(rival.means < self.threshold) > np.sum(plan.means < self.threshold):
+            return -np.inf
+        return float(rival.means.min()) - 4 * LEVEL_MARGIN
 
     def _inactive_floor(self) -> float:
         """The lowest hourly mean the hubs cannot touch (hours outside the V2G window)."""
@@ -380,6 +471,11 @@ class DayPlanner:
             if best.means[h] >= self.threshold + FIXED_SLACK:
                 want = max(want, self.target)
             targets[h] = MAXIMISE if want >= best.means[h] - 1e-5 else want
+            if targets[h] != MAXIMISE:
+                # From idle, not from the hour's maximum: the least energy is found as fast
+                # (both crawl along the target), and an hour that is only fixed is then the
+                # very problem ``objective=hours`` and ``mpc`` solve (one memo entry).
+                self._warm.pop(h, None)
         plan = self.simulate(targets)
         assert plan is not None
         return plan
@@ -443,16 +539,28 @@ class DayPlanner:
         lo, hi = min(plan.means[h] for h in lifted), min(ceiling, self.v_max)
         start = min(lifted)
         required = [h for h in fixed if h >= start]
-        best = plan
-        for _ in range(self.level_steps):
-            level = 0.5 * (lo + hi)
+
+        def reached(level: float) -> DayPlan | None:
+            """The day with its floor at ``level``, if every lifted hour reaches it."""
             floor = level + LEVEL_MARGIN
             targets = {h: (max(self.target, floor) if rest == [] else self.target) for h in fixed}
             targets.update({h: max(targets.get(h, floor), floor) for h in lifted})
             got = self.simulate(
                 targets, base=plan, start=start, required=required, at_least=(lifted, level)
             )
-            if got is not None and min(got.means[h] for h in lifted) >= level:
+            return got if got is not None and min(got.means[h] for h in lifted) >= level else None
+
+        best = plan
+        need = self._rival_level(plan) if rest == [] else -np.inf
+        if lo < need < hi:  # below it the plan loses: try it first
+            got = reached(need)
+            if got is None:
+                return best
+            best, lo = got, need
+        for _ in range(self.level_steps):
+            level = 0.5 * (lo + hi)
+            got = reached(level)
+            if got is not None:
                 best, lo = got, level
             else:
                 hi = level

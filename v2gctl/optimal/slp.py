@@ -10,7 +10,8 @@ point with the sensitivities of :mod:`~v2gctl.optimal.sensitivity`:
 2. the *cost*: the battery energy the dispatch draws (:class:`HourLimits` says how).
 
 Each iterate is checked with a full OpenDSS solve and kept only if it is really better
-(a trust region shrinks otherwise), so what is returned is what OpenDSS delivers.
+(a trust region shrinks otherwise), so what is returned is what OpenDSS delivers. A step the
+check rejects gets one second-order correction first (:func:`solve_hour` says why).
 """
 
 from __future__ import annotations
@@ -27,8 +28,11 @@ from v2gctl.optimal.sensitivity import SensitivityCache, solve_at
 #: Facets of the polygon that stands in for the apparent-power circle (inscribed for the
 #: limit, so the supply never has to scale a request down; circumscribed for the cost).
 POLYGON = 16
-#: Violation differences below this (pu) count as equal, so energy can be saved.
-VIOLATION_TOL = 2e-5
+#: Violations closer than this (pu) count as equal, so energy can be saved. HiGHS meets each
+#: LP row only to its primal feasibility tolerance (1e-7), and the simulator's own solve lands
+#: ~1e-7 pu from the planner's: a finer difference is noise, and with a finer tolerance here
+#: (1e-9 before) the SLP traded kWh for it and back, and crawled (see :func:`solve_hour`).
+EQUAL_TOL = 1e-7
 #: Weight of |Q| in the cost when vars cost no battery energy (makes the optimum unique).
 FREE_Q_WEIGHT = 1e-3
 _ANGLES = np.linspace(0.0, 2.0 * np.pi, POLYGON, endpoint=False)
@@ -103,6 +107,18 @@ def solve_hour(
     ``sensitivities`` keeps the Jacobians measured (pass one per engine to reuse them
     between calls; a fresh one by default, which still reuses a Jacobian after a rejected
     step).
+
+    An iterate is accepted when it is lexicographically better: a violation lower by more
+    than :data:`EQUAL_TOL`, or one within :data:`EQUAL_TOL` of the best seen at less cost.
+    The cost LP puts its step on the linearised boundary (the mean at the target, a node at
+    its cap), and the mean is concave in the injections: OpenDSS then finds the step a hair
+    outside (1e-7 pu for a step of a few kW), the check rejected it, the trust region shrank,
+    and the SLP crawled along the boundary in steps of a few kW until the iteration cap
+    (most iterations of a five-hub no-EV day). So a rejected step is corrected once before
+    the region shrinks: the same LP on the model shifted by the observed error
+    ``v(x_new) - v_lin(x_new)`` (exact at ``x_new``), whose answer lands inside.
+    The correction only adds candidates; each is checked by the same test, so every
+    accepted iterate is better than the last by the same rule as before.
     """
     lo, hi = limits.box()
     x = np.zeros(2 * limits.n) if x0 is None else np.clip(x0, lo, hi)
@@ -119,6 +135,13 @@ def solve_hour(
     with HourLP(limits) as lp:
         f_best = f
         radius = float(np.max(hi - lo))
+
+        def better(v_new: np.ndarray | None, x_new: np.ndarray) -> bool:
+            if v_new is None:
+                return False
+            f_new, c_new = violation(v_new, target, v_cap), limits.cost(x_new)
+            return f_new < f - EQUAL_TOL or (f_new <= f_best + EQUAL_TOL and c_new < c - 1e-6)
+
         it = 0
         for it in range(1, max_iterations + 1):  # noqa: B007 - reported
             misses = cache.misses
@@ -130,23 +153,35 @@ def solve_hour(
             if x_new is None or step < min_step:
                 break
             solves += 1
-            try:
-                v_new = solve_at(engine, x_new)
-            except SolveError:
-                v_new = None
-            if v_new is not None:
-                f_new, c_new = violation(v_new, target, v_cap), limits.cost(x_new)
-                better = f_new < f - 1e-9 or (f_new <= f + 1e-9 and c_new < c - 1e-6)
-                if better and f_new <= f_best + VIOLATION_TOL:
-                    x, v, f, c = x_new, v_new, f_new, c_new
-                    f_best = min(f_best, f)
-                    radius = max(radius, 2.0 * step)
-                    continue
+            v_new = _solve_or_none(engine, x_new)
+            if v_new is not None and not better(v_new, x_new):
+                shifted = v_new - jac @ (x_new - x)  # v + e: the model through v(x_new)
+                x_soc = lp.step(jac, shifted, x, target, v_cap, step_lo, step_hi)
+                if x_soc is not None and np.any(x_soc != x_new):
+                    solves += 1
+                    v_soc = _solve_or_none(engine, x_soc)
+                    if better(v_soc, x_soc):
+                        x_new, v_new = x_soc, v_soc
+                        step = float(np.max(np.abs(x_new - x)))
+            if better(v_new, x_new):
+                x, v = x_new, v_new
+                f, c = violation(v, target, v_cap), limits.cost(x)
+                f_best = min(f_best, f)
+                radius = max(radius, 2.0 * step)
+                continue
             radius = 0.3 * step
             if radius < min_step:
                 break
     solve_at(engine, x)
     return HourSolution(x, v, mean(v), f, c, it, solves)
+
+
+def _solve_or_none(engine: FeederEngine, x: np.ndarray) -> np.ndarray | None:
+    """The voltages at ``x``, or ``None`` where the power flow has no solution."""
+    try:
+        return solve_at(engine, x)
+    except SolveError:
+        return None
 
 
 def _polygon_rows(limits: HourLimits, n_cols: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -28,11 +28,16 @@ from v2gctl.optimal.sensitivity import SensitivityCache, solve_at
 #: Facets of the polygon that stands in for the apparent-power circle (inscribed for the
 #: limit, so the supply never has to scale a request down; circumscribed for the cost).
 POLYGON = 16
-#: Violations closer than this (pu) count as equal, so energy can be saved. HiGHS meets each
-#: LP row only to its primal feasibility tolerance (1e-7), and the simulator's own solve lands
-#: ~1e-7 pu from the planner's: a finer difference is noise, and with a finer tolerance here
-#: (1e-9 before) the SLP traded kWh for it and back, and crawled (see :func:`solve_hour`).
-EQUAL_TOL = 1e-7
+#: Violations closer than this (pu) count as equal, so energy can be saved. A power flow
+#: warm-started from another point lands ~1e-7 pu away (the simulator's solve from the
+#: planner's) and HiGHS meets each row to 1e-7: a finer difference is noise. With 1e-9 here
+#: (before) the SLP paid kWh for such noise and took them back, and crawled (see
+#: :func:`solve_hour`); ten times the noise costs an hourly mean at most 1e-6 pu.
+EQUAL_TOL = 1e-6
+#: The cost LP's room above the least linearised violation: half the accept test's, so that
+#: a step may trade what the test counts as equal for energy, with half left for the model's
+#: error (with 1e-9 it paid kWh for violations the test then counted as equal, and zigzagged).
+LP_SLACK = 0.5 * EQUAL_TOL
 #: Weight of |Q| in the cost when vars cost no battery energy (makes the optimum unique).
 FREE_Q_WEIGHT = 1e-3
 _ANGLES = np.linspace(0.0, 2.0 * np.pi, POLYGON, endpoint=False)
@@ -148,7 +153,7 @@ def solve_hour(
             jac = cache.jacobian(engine, x, v, lo, hi)
             solves += len(x) * (cache.misses - misses)
             step_lo, step_hi = np.maximum(lo, x - radius), np.minimum(hi, x + radius)
-            x_new = lp.step(jac, v, x, target, v_cap, step_lo, step_hi)
+            x_new = lp.step(jac, v, x, target, v_cap, step_lo, step_hi, LP_SLACK, f_best)
             step = 0.0 if x_new is None else float(np.max(np.abs(x_new - x)))
             if x_new is None or step < min_step:
                 break
@@ -156,7 +161,7 @@ def solve_hour(
             v_new = _solve_or_none(engine, x_new)
             if v_new is not None and not better(v_new, x_new):
                 shifted = v_new - jac @ (x_new - x)  # v + e: the model through v(x_new)
-                x_soc = lp.step(jac, shifted, x, target, v_cap, step_lo, step_hi)
+                x_soc = lp.step(jac, shifted, x, target, v_cap, step_lo, step_hi, LP_SLACK, f_best)
                 if x_soc is not None and np.any(x_soc != x_new):
                     solves += 1
                     v_soc = _solve_or_none(engine, x_soc)
@@ -381,8 +386,14 @@ class HourLP:
         v_cap: np.ndarray,
         lo: np.ndarray,
         hi: np.ndarray,
+        slack: float = 1e-9,
+        equal_to: float | None = None,
     ) -> np.ndarray | None:
-        """Both lexicographic stages on the linear model ``v + jac (y - x)`` within [lo, hi]."""
+        """Both lexicographic stages on the linear model ``v + jac (y - x)`` within [lo, hi]:
+        the least violation, then the cheapest point within ``slack`` of it. With
+        ``equal_to`` (the best violation so far), a least violation that does not beat it by
+        twice the accept test's tolerance counts as that one, so stage 2 does not pay energy
+        for a difference the test counts as equal."""
         h, m = self.highs, self.m
         # Only nodes that could reach their cap inside the box may need a row; of those,
         # the ones that needed one before start in the model, the rest enter when violated.
@@ -398,8 +409,10 @@ class HourLP:
         sol = self._stage(first=True)
         if sol is None:
             return None
-        # Stage 2: the cheapest point whose violation is within a hair of stage 1's optimum.
+        # Stage 2: the cheapest point whose violation is within ``slack`` of stage 1's optimum.
         f1 = float(sol[m] + sol[m + 1 + self.n :].sum())
-        h.changeRowsBounds(1, np.array([self.cap_row], np.int32), free[0], np.array([f1 + 1e-9]))
+        if equal_to is not None and f1 > equal_to - 2.0 * EQUAL_TOL:
+            f1 = max(f1, equal_to)
+        h.changeRowsBounds(1, np.array([self.cap_row], np.int32), free[0], np.array([f1 + slack]))
         sol2 = self._stage(first=False)
         return np.clip((sol if sol2 is None else sol2)[:m], lo, hi)

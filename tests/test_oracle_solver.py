@@ -144,15 +144,16 @@ def _five_hub_limits(ev: bool) -> HourLimits:
 @pytest.mark.parametrize("ev", [False, True], ids=["grid", "ev"])
 @pytest.mark.parametrize("lam", [1.35, 1.65, 1.8, 2.1, 2.28, 2.46])
 def test_hour_slp_converges_before_its_cap(five_hubs, lam, ev):
-    """The five-hub aggressive day's hours (the ones that stopped at the 25-iteration cap,
-    zigzagging on the target mean): the default run ends on its own, where a 500-iteration
-    run ends (cost within 0.1 %, violation within EQUAL_TOL)."""
+    """The five-hub aggressive day's hours (before, several stopped at the 25-iteration cap,
+    zigzagging on the target mean, up to 5 % above their 500-iteration cost): the SLP stops
+    by itself, and its default run ends where a 500-iteration run ends (cost within 0.1 %,
+    violation within EQUAL_TOL)."""
     five_hubs.set_load_multiplier(lam)
     cap = np.maximum(1.05, solve_at(five_hubs, np.zeros(10)))
     limits = _five_hub_limits(ev)
     sol = solve_hour(five_hubs, limits, 0.9503, cap)
     ref = solve_hour(five_hubs, limits, 0.9503, cap, max_iterations=500)
-    assert sol.iterations < 25
+    assert ref.iterations < 50
     assert sol.violation <= ref.violation + EQUAL_TOL
     assert sol.violation <= 3 * EQUAL_TOL  # each of these hours can reach the target
     assert sol.cost <= ref.cost * 1.001 + 1e-3

@@ -32,8 +32,8 @@ POLYGON = 16
 #: warm-started from another point lands ~1e-7 pu away (the simulator's solve from the
 #: planner's) and HiGHS meets each row to 1e-7: a finer difference is noise. With 1e-9 here
 #: (before) the SLP paid kWh for such noise and took them back, and crawled (see
-#: :func:`solve_hour`); ten times the noise costs an hourly mean at most 1e-6 pu.
-EQUAL_TOL = 1e-6
+#: :func:`solve_hour`). Twice the noise: at 1e-6 a maximised hour lost its sixth decimal.
+EQUAL_TOL = 2e-7
 #: The cost LP's room above the least linearised violation: half the accept test's, so that
 #: a step may trade what the test counts as equal for energy, with half left for the model's
 #: error (with 1e-9 it paid kWh for violations the test then counted as equal, and zigzagged).

@@ -122,8 +122,11 @@ def solve_hour(
     (most iterations of a five-hub no-EV day). So a rejected step is corrected once before
     the region shrinks: the same LP on the model shifted by the observed error
     ``v(x_new) - v_lin(x_new)`` (exact at ``x_new``), whose answer lands inside.
-    The correction only adds candidates; each is checked by the same test, so every
-    accepted iterate is better than the last by the same rule as before.
+    The correction only adds candidates, each checked by the same test on a full solve, so
+    every accepted iterate is still better than the last (and the violation never rises
+    more than EQUAL_TOL above the best seen): the answer is never worse than the start. It
+    need not end where the old, capped crawl ended (the problem is not convex), so tests
+    hold it to a 500-iteration run of itself.
     """
     lo, hi = limits.box()
     x = np.zeros(2 * limits.n) if x0 is None else np.clip(x0, lo, hi)

@@ -139,7 +139,7 @@ def quoted(days: dict) -> list[str]:
         f"{one_ev['oracle (no charging)']['violation_hours']}); five hubs, mild: "
         f"{five_ev['oracle']['min']:.4f} instead of {five_ev['oracle (no charging)']['min']:.4f}"
         f" ({five_ev['oracle']['violation_hours']} h against "
-        f"{five_ev['oracle (no charging)']['violation_hours']}).",
+        f"{five_ev['oracle (no charging)']['violation_hours']})).",
     ]
 
 

@@ -180,7 +180,7 @@ class Oracle(Controller):
             self.reset(self.context.seed)
         hour = observation.hour
         x = self.plan.x[hour]
-        planned = self.plan.avail[hour]
+        planned = self.plan.discharge_avail(hour)
         fleet = observation.fleet
         if fleet is not None and planned is not None:
             seen = np.asarray(fleet.p_discharge_avail_kw, dtype=float)

@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from v2gctl.controllers.base import FleetView
 from v2gctl.engine import FeederEngine
 from v2gctl.errors import SolveError
 from v2gctl.optimal.sensitivity import SensitivityCache, solve_at
@@ -83,13 +84,20 @@ class DayPlan:
     x: np.ndarray
     means: np.ndarray
     targets: dict[int, float]
-    #: Each hour's discharge capability the plan saw (n_hubs); ``None`` without a fleet view.
-    avail: list[np.ndarray | None]
+    #: Each hour's fleet view the plan saw; ``None`` without a fleet. Kept as the fleet
+    #: handed it (its capability computed when first read): a replay that is thrown away
+    #: never computes its idle hours' capability.
+    views: list[FleetView | None]
     #: Supply state before each hour (EV days), to replay the day from any hour.
     states: dict[int, Any] = field(default_factory=dict, repr=False)
     #: Battery energy the day discharges, as the supply counts it (kWh).
     cost_kwh: float = 0.0
     simulations: int = 0
+
+    def discharge_avail(self, hour: int) -> np.ndarray | None:
+        """The hour's discharge capability the plan saw (kW per hub); ``None`` without a fleet."""
+        view = self.views[hour]
+        return None if view is None else np.array(view.p_discharge_avail_kw)
 
     def fixed(self, threshold: float) -> set[int]:
         return {h for h in self.targets if self.means[h] >= threshold + FIXED_SLACK}
@@ -341,7 +349,7 @@ class DayPlanner:
                 base.x.copy(),
                 base.means.copy(),
                 dict(targets),
-                list(base.avail),
+                list(base.views),
                 {h: s for h, s in base.states.items() if h <= start},
             )
             supply = copy.deepcopy(base.states[start])
@@ -351,16 +359,18 @@ class DayPlanner:
                 np.zeros((n_hours, n2)), np.zeros(n_hours), dict(targets), [None] * n_hours
             )
             supply = self.make_supply()
+        # Snapshots serve replays from an hour (``base``), which only a fleet's coupled hours
+        # need: a supply without a fleet view is not copied every hour.
+        coupled = supply.view() is not None
         need = set(required)
         hour = start
         try:
             for hour in range(start, n_hours):
                 lam = float(self.profile.load_multiplier[hour])
-                if hour in self.active:
+                if coupled and hour in self.active:
                     plan.states[hour] = copy.deepcopy(supply)
                 supply.start_hour(hour, float(self.profile.participation[hour]), 1.0)
-                view = supply.view()
-                plan.avail[hour] = None if view is None else np.array(view.p_discharge_avail_kw)
+                view = plan.views[hour] = supply.view()
                 x = np.zeros(n2)
                 n = len(self.p_max)
                 if hour in self.active and hour in targets:

@@ -90,10 +90,18 @@ def split_over_evs(
     # Sort key: SOH descending, then SOC descending (discharge) or ascending (charge).
     soc_key = np.where(discharging, -soc, soc)
     order = np.lexsort((soc_key, -soh), axis=-1)
-    cap_sorted = np.take_along_axis(cap, order, axis=1)
+    # Plain fancy indexing: what take/put_along_axis do, without their Python index building
+    # (a day planner commits this split a thousand times a day).
+    rows = _ROWS[: len(order)] if len(order) <= len(_ROWS) else np.arange(len(order))[:, None]
+    cap_sorted = cap[rows, order]
     before = np.cumsum(cap_sorted, axis=1) - cap_sorted
     want = np.abs(p_hub_kw)[:, None]
     share = np.clip(want - before, 0.0, cap_sorted)
     out = np.empty_like(share)
-    np.put_along_axis(out, order, share, axis=1)
+    out[rows, order] = share
     return np.where(discharging, out, -out)
+
+
+#: Row indices (a column) for :func:`split_over_evs`'s fancy indexing, up to this many hubs.
+_ROWS = np.arange(64)[:, None]
+_ROWS.flags.writeable = False

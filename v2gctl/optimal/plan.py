@@ -255,15 +255,14 @@ class DayPlanner:
         solved: dict[tuple, np.ndarray] | None = None,
     ) -> None:
         self.engine = engine
-        self.profile = profile
         self.p_max, self.q_max = np.asarray(p_max, float), np.asarray(q_max, float)
         self.make_supply = make_supply
         self.threshold, self.target, self.v_max = threshold, threshold + margin, v_max
         self.objective = objective
         self.charge_hours, self.hour_kwh = charge, hour_kwh
-        self.first_hour, self.first_hour_only = first_hour, first_hour_only
+        self.first_hour_only = first_hour_only
         self.level_steps, self.protect_fixed = level_steps, protect_fixed
-        self.active = [h for h in profile.hours if profile.v2g_active[h] and h >= first_hour]
+        self._set_day(profile, first_hour)
         self._idle: dict[tuple[int, float], np.ndarray] = {}
         self._warm: dict[int, np.ndarray] = {}
         # The day is replayed many times: an hour often meets the same limits, target and
@@ -278,9 +277,20 @@ class DayPlanner:
     ) -> None:
         """Plan again from ``first_hour`` on a new forecast and supply state, keeping what
         this planner learnt (idle solves, each hour's last optimum as a warm start)."""
-        self.profile, self.make_supply, self.first_hour = profile, make_supply, first_hour
-        self.active = [h for h in profile.hours if profile.v2g_active[h] and h >= first_hour]
+        self.make_supply = make_supply
+        self._set_day(profile, first_hour)
         self.simulations = 0
+
+    def _set_day(self, profile: DayProfile, first_hour: int) -> None:
+        """The day to plan from ``first_hour``, and what every replay reads of it per hour
+        (as Python floats and a set: a day is replayed a hundred times)."""
+        self.profile, self.first_hour = profile, first_hour
+        self.active = [h for h in profile.hours if profile.v2g_active[h] and h >= first_hour]
+        self._active = frozenset(self.active)
+        self._hour_inputs = [
+            (float(lam), float(part))
+            for lam, part in zip(profile.load_multiplier, profile.participation, strict=True)
+        ]
 
     def idle_voltages(self, hour: int) -> np.ndarray:
         lam = float(self.profile.load_multiplier[hour])
@@ -363,17 +373,17 @@ class DayPlanner:
         # need: a supply without a fleet view is not copied every hour.
         coupled = supply.view() is not None
         need = set(required)
+        active, n = self._active, len(self.p_max)
         hour = start
         try:
             for hour in range(start, n_hours):
-                lam = float(self.profile.load_multiplier[hour])
-                if coupled and hour in self.active:
+                lam, participation = self._hour_inputs[hour]
+                if coupled and hour in active:
                     plan.states[hour] = copy.deepcopy(supply)
-                supply.start_hour(hour, float(self.profile.participation[hour]), 1.0)
+                supply.start_hour(hour, participation, 1.0)
                 view = plan.views[hour] = supply.view()
                 x = np.zeros(n2)
-                n = len(self.p_max)
-                if hour in self.active and hour in targets:
+                if hour in active and hour in targets:
                     floor = max(targets[hour], self.target)
                     if self.charge_hours and view is not None and self._in_band(hour, floor):
                         x = self.charge(hour, supply, floor)

@@ -348,9 +348,11 @@ class DayPlanner:
         """The day with ``targets`` (hour -> target mean; other hours idle).
 
         With ``base`` the hours before ``start`` are taken from it and the supply resumes from
-        its state at ``start``. ``None`` as soon as an hour in ``required`` ends unfixed, or
-        (``at_least = (hours, level)``) an hour in ``hours`` ends below ``level``: the caller
-        would reject the day, so the hours after it are not planned.
+        its state at ``start`` (a supply without a fleet view, whose hours do not couple,
+        keeps no states: its day is simulated from the first hour). ``None`` as soon as an
+        hour in ``required`` ends unfixed, or (``at_least = (hours, level)``) an hour in
+        ``hours`` ends below ``level``: the caller would reject the day, so the hours after it
+        are not planned.
         """
         self.simulations += 1
         n_hours, n2 = len(self.profile.load_multiplier), 2 * len(self.p_max)

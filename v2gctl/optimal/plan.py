@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from v2gctl.controllers.base import FleetView
 from v2gctl.engine import FeederEngine
 from v2gctl.errors import SolveError
 from v2gctl.optimal.sensitivity import SensitivityCache, solve_at
@@ -83,13 +84,20 @@ class DayPlan:
     x: np.ndarray
     means: np.ndarray
     targets: dict[int, float]
-    #: Each hour's discharge capability the plan saw (n_hubs); ``None`` without a fleet view.
-    avail: list[np.ndarray | None]
+    #: Each hour's fleet view the plan saw; ``None`` without a fleet. Kept as the fleet
+    #: handed it (its capability computed when first read): a replay that is thrown away
+    #: never computes its idle hours' capability.
+    views: list[FleetView | None]
     #: Supply state before each hour (EV days), to replay the day from any hour.
     states: dict[int, Any] = field(default_factory=dict, repr=False)
     #: Battery energy the day discharges, as the supply counts it (kWh).
     cost_kwh: float = 0.0
     simulations: int = 0
+
+    def discharge_avail(self, hour: int) -> np.ndarray | None:
+        """The hour's discharge capability the plan saw (kW per hub); ``None`` without a fleet."""
+        view = self.views[hour]
+        return None if view is None else np.array(view.p_discharge_avail_kw)
 
     def fixed(self, threshold: float) -> set[int]:
         return {h for h in self.targets if self.means[h] >= threshold + FIXED_SLACK}
@@ -247,15 +255,14 @@ class DayPlanner:
         solved: dict[tuple, np.ndarray] | None = None,
     ) -> None:
         self.engine = engine
-        self.profile = profile
         self.p_max, self.q_max = np.asarray(p_max, float), np.asarray(q_max, float)
         self.make_supply = make_supply
         self.threshold, self.target, self.v_max = threshold, threshold + margin, v_max
         self.objective = objective
         self.charge_hours, self.hour_kwh = charge, hour_kwh
-        self.first_hour, self.first_hour_only = first_hour, first_hour_only
+        self.first_hour_only = first_hour_only
         self.level_steps, self.protect_fixed = level_steps, protect_fixed
-        self.active = [h for h in profile.hours if profile.v2g_active[h] and h >= first_hour]
+        self._set_day(profile, first_hour)
         self._idle: dict[tuple[int, float], np.ndarray] = {}
         self._warm: dict[int, np.ndarray] = {}
         # The day is replayed many times: an hour often meets the same limits, target and
@@ -270,9 +277,20 @@ class DayPlanner:
     ) -> None:
         """Plan again from ``first_hour`` on a new forecast and supply state, keeping what
         this planner learnt (idle solves, each hour's last optimum as a warm start)."""
-        self.profile, self.make_supply, self.first_hour = profile, make_supply, first_hour
-        self.active = [h for h in profile.hours if profile.v2g_active[h] and h >= first_hour]
+        self.make_supply = make_supply
+        self._set_day(profile, first_hour)
         self.simulations = 0
+
+    def _set_day(self, profile: DayProfile, first_hour: int) -> None:
+        """The day to plan from ``first_hour``, and what every replay reads of it per hour
+        (as Python floats and a set: a day is replayed a hundred times)."""
+        self.profile, self.first_hour = profile, first_hour
+        self.active = [h for h in profile.hours if profile.v2g_active[h] and h >= first_hour]
+        self._active = frozenset(self.active)
+        self._hour_inputs = [
+            (float(lam), float(part))
+            for lam, part in zip(profile.load_multiplier, profile.participation, strict=True)
+        ]
 
     def idle_voltages(self, hour: int) -> np.ndarray:
         lam = float(self.profile.load_multiplier[hour])
@@ -330,9 +348,11 @@ class DayPlanner:
         """The day with ``targets`` (hour -> target mean; other hours idle).
 
         With ``base`` the hours before ``start`` are taken from it and the supply resumes from
-        its state at ``start``. ``None`` as soon as an hour in ``required`` ends unfixed, or
-        (``at_least = (hours, level)``) an hour in ``hours`` ends below ``level``: the caller
-        would reject the day, so the hours after it are not planned.
+        its state at ``start`` (a supply without a fleet view, whose hours do not couple,
+        keeps no states: its day is simulated from the first hour). ``None`` as soon as an
+        hour in ``required`` ends unfixed, or (``at_least = (hours, level)``) an hour in
+        ``hours`` ends below ``level``: the caller would reject the day, so the hours after it
+        are not planned.
         """
         self.simulations += 1
         n_hours, n2 = len(self.profile.load_multiplier), 2 * len(self.p_max)
@@ -341,7 +361,7 @@ class DayPlanner:
                 base.x.copy(),
                 base.means.copy(),
                 dict(targets),
-                list(base.avail),
+                list(base.views),
                 {h: s for h, s in base.states.items() if h <= start},
             )
             supply = copy.deepcopy(base.states[start])
@@ -351,19 +371,21 @@ class DayPlanner:
                 np.zeros((n_hours, n2)), np.zeros(n_hours), dict(targets), [None] * n_hours
             )
             supply = self.make_supply()
+        # Snapshots serve replays from an hour (``base``), which only a fleet's coupled hours
+        # need: a supply without a fleet view is not copied every hour.
+        coupled = supply.view() is not None
         need = set(required)
+        active, n = self._active, len(self.p_max)
         hour = start
         try:
             for hour in range(start, n_hours):
-                lam = float(self.profile.load_multiplier[hour])
-                if hour in self.active:
+                lam, participation = self._hour_inputs[hour]
+                if coupled and hour in active:
                     plan.states[hour] = copy.deepcopy(supply)
-                supply.start_hour(hour, float(self.profile.participation[hour]), 1.0)
-                view = supply.view()
-                plan.avail[hour] = None if view is None else np.array(view.p_discharge_avail_kw)
+                supply.start_hour(hour, participation, 1.0)
+                view = plan.views[hour] = supply.view()
                 x = np.zeros(n2)
-                n = len(self.p_max)
-                if hour in self.active and hour in targets:
+                if hour in active and hour in targets:
                     floor = max(targets[hour], self.target)
                     if self.charge_hours and view is not None and self._in_band(hour, floor):
                         x = self.charge(hour, supply, floor)

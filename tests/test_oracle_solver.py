@@ -91,6 +91,31 @@ def test_sensitivity_cache_measures_each_point_once(engine):
     assert cache.misses == 2
 
 
+@settings(max_examples=6, deadline=None)
+@given(lam=st.floats(0.3, 3.0), hub=st.integers(0, 2), dp=st.floats(-50.0, 50.0))
+def test_probe_solve_is_the_set_solve_restore_path_to_the_bit(ieee34_master, lam, hub, dp):
+    """A Jacobian's probe (one hub moved for one solve, then back) gives the bits of setting
+    it, solving and setting it back, and leaves the engine where that path leaves it."""
+    engines = []
+    for _ in range(2):
+        eng = FeederEngine(ieee34_master)
+        eng.add_hubs(["890", "844", "860"], HubModel(vminpu=0.9))
+        eng.set_load_multiplier(lam)
+        solve_at(eng, np.array([100.0, 50.0, 0.0, 30.0, -20.0, 0.0]))
+        engines.append(eng)
+    fast, slow = engines
+    x = np.array([100.0, 50.0, 0.0, 30.0, -20.0, 0.0])
+    p0, q0 = x[hub], x[3 + hub]
+    got = fast.solve_probe(hub, p0 + dp, q0 + 4.0)
+    slow.set_hub_setpoint(hub, p0 + dp, q0 + 4.0)
+    want = slow.solve()
+    slow.set_hub_setpoint(hub, p0, q0)
+    assert got.tobytes() == want.tobytes()
+    # Back at x, and the next solve starts from the same state on both.
+    assert fast.solve().tobytes() == slow.solve().tobytes()
+    assert fast.solve().tobytes() == solve_at(fast, x).tobytes()
+
+
 def test_one_hub_setpoint_equals_setting_all(engine):
     engine.set_load_multiplier(1.0)
     x = np.array([120.0, 80.0, 0.0, 10.0, 0.0, 40.0])

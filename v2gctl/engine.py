@@ -163,6 +163,7 @@ class FeederEngine:
             weakref.finalize(self, _release_context, os.getpid(), self._dss).atexit = False
             self._read_pu = _voltage_reader(self._dss)
             self._set_lam, self._solve, self._converged = _solution_calls(self._dss)
+            self._write_gen = _generator_writer(self._dss)
         else:
             self._command("clear")
         self.compiles += 1
@@ -370,19 +371,38 @@ class FeederEngine:
         new = self._setpoints.copy()
         new[index] = p_kw, q_kvar
         self._setpoints = new  # through the setter: the kept lists and hubs_idle follow
-        gens = self._dss.Generators
-        gens.Idx(self._gen_order[index])
-        gens.kW(float(p_kw))
-        gens.kvar(float(q_kvar))
+        self._write_gen(self._gen_order[index], float(p_kw), float(q_kvar))
+
+    def solve_probe(self, index: int, p_kw: float, q_kvar: float) -> np.ndarray:
+        """The voltages with hub ``index`` at (``p_kw``, ``q_kvar``) for one solve, its
+        setpoint then back: a finite-difference probe. The same OpenDSS calls as
+        :meth:`set_hub_setpoint` there, :meth:`solve` and back (so the same bits, and the
+        next solve starts from the probe's state), without their bookkeeping: a Jacobian
+        is one probe per hub and quantity, most of the oracle's solves."""
+        p0, q0 = self._setpoint_lists[0][index], self._setpoint_lists[1][index]
+        if p_kw == p0 and q_kvar == q0:  # nothing moves: solve() may not solve
+            self.set_hub_setpoint(index, p_kw, q_kvar)
+            v = self.solve()
+            self.set_hub_setpoint(index, p0, q0)
+            return v
+        self._last_v = None
+        gen = self._gen_order[index]
+        self._write_gen(gen, float(p_kw), float(q_kvar))
+        v = self._voltages() if self._try_solve() else np.array([])
+        if not v.size:  # the recovery ramps to the probe: it must be the setpoint
+            self.set_hub_setpoint(index, p_kw, q_kvar)
+            v = self._recover()
+            self.set_hub_setpoint(index, p0, q0)
+            return v
+        self._write_gen(gen, float(p0), float(q0))
+        return v
 
     def _apply(self, setpoints: np.ndarray) -> None:
         # Python floats from one tolist: iterating numpy rows made a step's setpoints cost
         # as much as the floor's whole API calls.
-        gens = self._dss.Generators
+        write = self._write_gen
         for idx, (p, q) in zip(self._gen_order, setpoints.tolist(), strict=True):
-            gens.Idx(idx)
-            gens.kW(p)
-            gens.kvar(q)
+            write(idx, p, q)
 
     def hub_output(self) -> np.ndarray:
         """What each hub really delivers after the last solve: rows of (kW, kvar) into the grid."""
@@ -494,6 +514,32 @@ def _solution_calls(
         lambda: check(solve()),
         lambda: check(converged()) != 0,
     )
+
+
+def _generator_writer(dss: Any) -> Callable[[int, float, float], None]:
+    """``write(idx, kW, kvar)``: generator ``idx`` made active and given its kW, then its
+    kvar, as opendssdirect's ``Generators.Idx``, ``kW`` and ``kvar`` make them (the same
+    library calls and error checks) without their argument handling. Falls back to the
+    public calls where the internals differ."""
+    gens = dss.Generators
+    try:
+        lib, check = gens._lib, gens._check_for_error
+        set_idx, set_kw, set_kvar = gens._Set_idx, lib.Generators_Set_kW, lib.Generators_Set_kvar
+    except AttributeError:
+
+        def public(idx: int, p: float, q: float) -> None:
+            gens.Idx(idx)
+            gens.kW(p)
+            gens.kvar(q)
+
+        return public
+
+    def write(idx: int, p: float, q: float) -> None:
+        check(set_idx(idx))
+        check(set_kw(p))
+        check(set_kvar(q))
+
+    return write
 
 
 def _voltage_reader(dss: Any) -> Callable[[], np.ndarray]:

@@ -49,9 +49,7 @@ def jacobian(
         probe = x.copy()
         probe[k] += h
         hub = k % n
-        engine.set_hub_setpoint(hub, probe[hub], probe[n + hub])  # one hub moves
-        jac[:, k] = (engine.solve() - v) / h
-        engine.set_hub_setpoint(hub, x[hub], x[n + hub])
+        jac[:, k] = (engine.solve_probe(hub, probe[hub], probe[n + hub]) - v) / h
     if restore:
         solve_at(engine, x)
     return jac

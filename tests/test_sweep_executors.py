@@ -107,3 +107,54 @@ def test_serial_executor_gives_torch_its_thread_count_back():
         assert torch.get_num_threads() == 2
     finally:
         torch.set_num_threads(before)
+
+
+@pytest.mark.slow
+def test_local_workers_end_when_their_parent_is_killed(tmp_path):
+    """A killed sweep (or feeders_doc) must not leave its workers computing for nobody."""
+    import os
+    import signal
+    import subprocess
+    import time
+
+    (tmp_path / "sleeper.py").write_text(
+        textwrap.dedent(
+            """
+            import os, time
+
+            def sleep_here(path):
+                with open(path, "w") as out:
+                    out.write(str(os.getpid()))
+                time.sleep(120)
+            """
+        )
+    )
+    pid_file = tmp_path / "worker.pid"
+    parent = textwrap.dedent(
+        f"""
+        from sleeper import sleep_here
+        from v2gctl.sweep.executors import LocalExecutor
+
+        LocalExecutor(1).run_each(sleep_here, [{str(pid_file)!r}], print, print)
+        """
+    )
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), *sys.path])}
+    proc = subprocess.Popen([sys.executable, "-c", parent], env=env, cwd=tmp_path)
+    try:
+        deadline = time.monotonic() + 60
+        while not pid_file.exists() or not pid_file.read_text():
+            assert time.monotonic() < deadline and proc.poll() is None, "no worker started"
+            time.sleep(0.1)
+        worker = int(pid_file.read_text())
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    deadline = time.monotonic() + 10 * ex.PARENT_CHECK_S
+    while time.monotonic() < deadline:
+        try:
+            os.kill(worker, 0)
+        except ProcessLookupError:
+            return  # the worker ended with its parent
+        time.sleep(0.1)
+    os.kill(worker, signal.SIGKILL)
+    pytest.fail("the worker outlived its killed parent")

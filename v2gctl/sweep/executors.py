@@ -11,6 +11,8 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any, Protocol, TypeVar
@@ -95,7 +97,7 @@ class LocalExecutor:
             self._pool = ProcessPoolExecutor(
                 max_workers=self.workers,
                 mp_context=multiprocessing.get_context("spawn"),
-                initializer=configure_worker,
+                initializer=_start_local_worker,
             )
         return self._pool
 
@@ -136,6 +138,29 @@ class LocalExecutor:
         finally:
             if owned:
                 self.close()
+
+
+#: How often a local worker checks that the process that started it is still there (s).
+PARENT_CHECK_S = 1.0
+
+
+def _start_local_worker() -> None:
+    """A local worker's set-up: :func:`configure_worker`, and an end with its parent.
+
+    A pool's worker otherwise outlives a parent that is killed (SIGTERM, SIGKILL, an
+    out-of-memory kill): it finishes the day it is on, and an IEEE 8500 oracle day takes
+    a quarter of an hour of CPU that nobody will read.
+    """
+    configure_worker()
+    parent = os.getppid()
+
+    def watch() -> None:
+        while True:
+            time.sleep(PARENT_CHECK_S)
+            if os.getppid() != parent:  # re-parented: the parent is gone
+                os._exit(1)
+
+    threading.Thread(target=watch, name="v2gctl-parent-watch", daemon=True).start()
 
 
 def _failed_record(task: SweepTask, exc: Exception) -> dict[str, Any]:

@@ -229,11 +229,10 @@ def run_rows(
     else:
         from v2gctl.sweep.executors import LocalExecutor
 
-        keyed = {id(first[k]): k for k in todo}
         LocalExecutor(workers).run_each(
             functools.partial(run_day, figures=figures),
             [first[k] for k in todo],
-            lambda task, out: finished(keyed[id(task)], out),
+            lambda task, out: finished(task.key(fingerprint), out),
             _worker_died,
         )
     return [cached[k] for k in keys]

@@ -380,11 +380,8 @@ class FeederEngine:
         next solve starts from the probe's state), without their bookkeeping: a Jacobian
         is one probe per hub and quantity, most of the oracle's solves."""
         p0, q0 = self._setpoint_lists[0][index], self._setpoint_lists[1][index]
-        if p_kw == p0 and q_kvar == q0:  # nothing moves: solve() may not solve
-            self.set_hub_setpoint(index, p_kw, q_kvar)
-            v = self.solve()
-            self.set_hub_setpoint(index, p0, q0)
-            return v
+        if p_kw == p0 and q_kvar == q0:  # nothing moves: solve()'s own path (it may not solve)
+            return self.solve()
         self._last_v = None
         gen = self._gen_order[index]
         self._write_gen(gen, float(p_kw), float(q_kvar))

@@ -12,6 +12,7 @@ from v2gctl.controllers.droop import PAPER, PRESETS, CoordinatedDroop, Curve, Dr
 from v2gctl.errors import ConfigError
 from v2gctl.hubs import PAPER_FIVE_HUBS as PAPER_FIVE
 from v2gctl.hubs import Hub
+from v2gctl.invcontrol import flat_profile, volt_var_reference
 from v2gctl.simulation import DaySimulator, Scenario
 
 
@@ -188,33 +189,6 @@ def test_five_hubs(days):
 
 
 # -- OpenDSS's own InvControl as an independent reference --------------------------------------
-def _invcontrol_reference(master, lam: float, p_kw: float) -> tuple[float, float, float]:
-    """P (kW), Q (kvar), bus-890 phase-mean voltage of a PVSystem under InvControl VOLTVAR."""
-    import opendssdirect
-
-    dss = opendssdirect.NewContext()
-    dss.Basic.AllowChangeDir(False)
-    dss.Text.Command(f'compile "{master}"')
-    for name in dss.RegControls.AllNames():
-        dss.Text.Command(f"RegControl.{name}.enabled=no")
-    for cmd in (
-        "set controlmode=static maxiterations=100 maxcontroliter=200",
-        "New XYCurve.vv npts=4 xarray=[0.90 0.98 1.02 1.10] yarray=[1 0 0 -1]",
-        f"New PVSystem.hub bus1=890 phases=3 kV=4.16 kVA=640 Pmpp=500 irradiance={p_kw / 500}"
-        " kvarMax=400 kvarMaxAbs=400 %cutin=0 %cutout=0 varFollowInverter=no",
-        "New InvControl.vv DERList=[PVSystem.hub] mode=VOLTVAR vvc_curve1=vv"
-        " RefReactivePower=VARMAX voltage_curvex_ref=rated",
-        f"set loadmult={lam}",
-    ):
-        dss.Text.Command(cmd)
-    dss.Solution.Solve()
-    assert dss.Solution.Converged()
-    dss.Circuit.SetActiveElement("PVSystem.hub")
-    powers = dss.CktElement.Powers()
-    dss.Circuit.SetActiveBus("890")
-    return -sum(powers[0:6:2]), -sum(powers[1:6:2]), float(np.mean(dss.Bus.puVmagAngle()[0::2]))
-
-
 @pytest.mark.parametrize(
     ("lam", "options", "p_kw"),
     [
@@ -226,10 +200,8 @@ def _invcontrol_reference(master, lam: float, p_kw: float) -> tuple[float, float
     ],
 )
 def test_volt_var_agrees_with_opendss_invcontrol(ieee34_master, tmp_path, lam, options, p_kw):
-    p_ref, q_ref, v_ref = _invcontrol_reference(ieee34_master, lam, p_kw)
-    profile = tmp_path / "flat.csv"
-    rows = "".join(f"{h},{lam},1,1\n" for h in range(24))
-    profile.write_text("hour,load_multiplier,participation,v2g_active\n" + rows)
+    p_ref, q_ref, v_ref = volt_var_reference(ieee34_master, lam, p_kw)
+    profile = flat_profile(tmp_path / "flat.csv", lam)
     result = _day(("890",), str(profile), options=options)
     row = result.hourly.iloc[0]
     assert 0 < q_ref < 400  # on the sloped part, not saturated

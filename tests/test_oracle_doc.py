@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from v2gctl import doc_parts
+
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 _spec = importlib.util.spec_from_file_location("oracle_table", DOCS / "oracle_table.py")
 oracle_table = importlib.util.module_from_spec(_spec)
@@ -17,11 +19,11 @@ def test_the_doc_holds_one_generated_part_and_splice_replaces_only_it():
     text = (DOCS / "oracle.md").read_text(encoding="utf-8")
     assert text.count(oracle_table.BEGIN) == 1 and text.count(oracle_table.END) == 1
     part = f"{oracle_table.BEGIN}\nnew\n{oracle_table.END}\n"
-    out = oracle_table.splice(text, part)
+    out = doc_parts.splice(oracle_table.SCRIPT, text, part)
     assert out.startswith(text[: text.index(oracle_table.BEGIN)]) and "\nnew\n" in out
     assert out.endswith(text[text.index(oracle_table.END) + len(oracle_table.END) + 1 :])
     with pytest.raises(SystemExit, match="markers"):
-        oracle_table.splice("no markers here", part)
+        doc_parts.splice(oracle_table.SCRIPT, "no markers here", part)
 
 
 def _day(hours, low):

@@ -2,17 +2,12 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import pytest
+from doc_scripts import DOCS, load_doc_script
 
 from v2gctl import doc_parts
 
-DOCS = Path(__file__).resolve().parents[1] / "docs"
-_spec = importlib.util.spec_from_file_location("day_policy_table", DOCS / "day_policy_table.py")
-day_policy_table = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(day_policy_table)
+day_policy_table = load_doc_script("day_policy_table")
 
 
 def test_every_part_has_its_markers_once():

@@ -2,19 +2,12 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import pytest
+from doc_scripts import DOCS, load_doc_script
 
 from v2gctl import doc_parts
 
-DOCS = Path(__file__).resolve().parents[1] / "docs"
-_spec = importlib.util.spec_from_file_location("droop_table", DOCS / "droop_table.py")
-droop_table = importlib.util.module_from_spec(_spec)
-sys.modules["droop_table"] = droop_table  # its dataclasses look their module up
-_spec.loader.exec_module(droop_table)
+droop_table = load_doc_script("droop_table")
 
 
 def _day(mean, low, high, hours):

@@ -2,17 +2,12 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import pytest
+from doc_scripts import DOCS, load_doc_script
 
 from v2gctl import doc_parts
 
-DOCS = Path(__file__).resolve().parents[1] / "docs"
-_spec = importlib.util.spec_from_file_location("oracle_table", DOCS / "oracle_table.py")
-oracle_table = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(oracle_table)
+oracle_table = load_doc_script("oracle_table")
 
 
 def test_the_doc_holds_one_generated_part_and_splice_replaces_only_it():

@@ -1,0 +1,273 @@
+"""The README's results: the table "Results at a glance", the sentence under it, and the
+fleet-aware headline.
+
+Run from the repo root: ``python docs/readme_results.py`` rewrites those parts of README.md
+between their ``readme_results.py`` markers (``--check`` exits 1 where they are stale); about
+a minute. Every day in the table is run here, on the shipped defaults (seed 0), except the
+fleet-aware rows over 20 seeds: those are read from docs/fleet-aware.md's generated tables
+(``python docs/fleet_aware_table.py``, a 20-minute sweep), so rerun that first when they move.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+import textwrap
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from v2gctl import doc_parts
+from v2gctl.hubs import PAPER_FIVE_HUBS, PAPER_SINGLE_HUB
+from v2gctl.paper import paper_row
+from v2gctl.simulation import DaySimulator, Scenario, site_scenario_hubs
+
+SCRIPT = "readme_results.py"
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+FLEET_AWARE = ROOT / "docs" / "fleet-aware.md"
+PARTS = ("results at a glance", "fleet-aware headline")
+ONE, FIVE = tuple(PAPER_SINGLE_HUB), tuple(PAPER_FIVE_HUBS)
+
+
+@dataclass(frozen=True)
+class Day:
+    """One day run for the table: a controller on a scenario."""
+
+    controller: str
+    hubs: tuple[str, ...] = ONE
+    profile: str = "mild"
+    ev: bool = True
+    options: dict = field(default_factory=dict)
+    feeder: str = "ieee34"
+
+
+def run(day: Day) -> dict:
+    scenario = Scenario(
+        feeder=day.feeder, hubs=day.hubs, profile=day.profile, ev_constraints=day.ev
+    )
+    scenario, _ = site_scenario_hubs(scenario)
+    sim = DaySimulator(scenario)
+    result = sim.run(sim.make_controller(day.controller, day.options), name=day.controller)
+    print(f"{day}: done", file=sys.stderr)
+    return dict(result.summary)
+
+
+def figs(s: dict, *, bold_hours: bool = False) -> str:
+    hours = f"{s['violation_hours']} h"
+    hours = f"**{hours}**" if bold_hours else hours
+    return f"{s['mean']:.3f} / {s['min']:.3f} / {s['max']:.3f} / {hours}"
+
+
+def paper_figs(hubs, profile, controller, ev, *, bold_hours=False) -> str:
+    row = paper_row(hubs, profile, controller, ev)
+    if row is None:
+        return "—"
+    return figs(row.figures(), bold_hours=bold_hours)
+
+
+def fleet_aware_cells(text: str) -> dict[tuple[str, str, str, str], tuple[float, float]]:
+    """Mean violation hours and kWh by (load noise, hubs, profile, controller), as the
+    generated tables of docs/fleet-aware.md print them."""
+    cells = {}
+    noise = None
+    for line in text.splitlines():
+        heading = re.match(r"## Load noise ([0-9.]+) ", line)
+        if heading:
+            noise = heading.group(1)
+            continue
+        cols = [c.strip() for c in line.strip().strip("|").split("|")]
+        if noise is None or len(cols) != 7 or not re.match(r"[0-9.]+ ±", cols[3]):
+            continue
+        hours, kwh = float(cols[3].split("±")[0]), float(cols[5].split("±")[0])
+        cells[noise, cols[0], cols[1], cols[2]] = (hours, kwh)
+    if not cells:
+        raise SystemExit(f"{SCRIPT}: no fleet-aware table in {FLEET_AWARE}")
+    return cells
+
+
+def _h(value: float) -> str:
+    """Mean hours as the fleet-aware tables give them, without trailing zeros."""
+    return f"{value:.2f}".rstrip("0").rstrip(".") if value % 1 else f"{value:.0f}"
+
+
+def paragraph(text: str) -> list[str]:
+    """A sentence of the README wrapped as its prose is (100 columns)."""
+    return textwrap.wrap(text, 99, break_long_words=False, break_on_hyphens=False)
+
+
+def glance(days: dict[str, dict], fleet: dict) -> list[str]:
+    d = days
+    one_mild = {c: fleet["0.05", "890", "mild", c] for c in ("mpc", "droop", "oracle")}
+    rows = [
+        ("baseline, mild", paper_figs(ONE, "mild", "none", True), figs(d["none mild"])),
+        (
+            "baseline, aggressive",
+            paper_figs(ONE, "aggressive", "none", True),
+            figs(d["none aggressive"]),
+        ),
+        (
+            "one hub, droop, no EV, mild",
+            paper_figs(ONE, "mild", "droop", False),
+            figs(d["droop mild no EV"]),
+        ),
+        (
+            "one hub, droop, EV-constrained, mild",
+            paper_figs(ONE, "mild", "droop", True),
+            figs(d["droop mild"]),
+        ),
+        (
+            "one hub, droop, EV-constrained, aggressive",
+            paper_figs(ONE, "aggressive", "droop", True),
+            figs(d["droop aggressive"]),
+        ),
+        (
+            "five hubs, RL, no EV, mild",
+            paper_figs(FIVE, "mild", "sac", False),
+            f"{figs(d['five sac mild no EV'])} (`sac`)",
+        ),
+        (
+            "five hubs, RL, no EV, aggressive",
+            paper_figs(FIVE, "aggressive", "sac", False, bold_hours=True),
+            f"{figs(d['five sac aggressive no EV'], bold_hours=True)} (`sac`)",
+        ),
+        (
+            "five hubs, droop, no EV, aggressive",
+            paper_figs(FIVE, "aggressive", "droop", False),
+            f"{figs(d['five droop aggressive no EV'])} (`droop`), "
+            f"{figs(d['five droop-coord aggressive no EV'])} (`droop-coord`)",
+        ),
+        (
+            "five hubs, best possible, no EV, aggressive",
+            "—",
+            f"{figs(d['five oracle aggressive no EV'])} (`oracle`)",
+        ),
+        (
+            "one hub, `mpc`, EV-constrained, mild, load noise 0.05 (seeds 0-19)",
+            "—",
+            f"**{_h(one_mild['mpc'][0])} h** (`droop` {_h(one_mild['droop'][0])} h, `oracle` "
+            f"{_h(one_mild['oracle'][0])} h; [docs/fleet-aware.md](docs/fleet-aware.md))",
+        ),
+        (
+            "one hub, RL, EV-constrained, mild",
+            paper_figs(ONE, "mild", "sac", True),
+            f"{figs(d['sac mild'])} (`sac`), {figs(d['sac day mild'], bold_hours=True)} "
+            "(`sac --option policy=day`)",
+        ),
+        (
+            "five hubs, RL, EV-constrained, mild",
+            "—",
+            f"{figs(d['five sac mild'])} (`sac`), {figs(d['five sac day mild'], bold_hours=True)}"
+            f" (`sac --option policy=day`; droop {d['five droop mild']['violation_hours']} h)",
+        ),
+        (
+            "eight hubs (IEEE 123, `auto:8`), RL, no EV, aggressive",
+            "—",
+            f"{figs(d['ieee123 shared'], bold_hours=True)} (`sac --option policy=shared`, one "
+            f"policy for any hub set; droop {d['ieee123 droop']['violation_hours']} h; "
+            "[docs/shared-policy.md](docs/shared-policy.md))",
+        ),
+        (
+            "five hubs, RL, EV-constrained, aggressive",
+            "—",
+            f"{figs(d['five sac aggressive'])} (`sac`), "
+            f"{figs(d['five sac day aggressive'], bold_hours=True)} (`sac --option policy=day`; "
+            f"droop {d['five droop aggressive']['violation_hours']} h, `oracle` "
+            f"{d['five oracle aggressive']['violation_hours']} h)",
+        ),
+    ]
+    lines = ["| scenario | paper | v2gctl |", "|---|---|---|"]
+    lines += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+    paper_rl = paper_row(FIVE, "aggressive", "sac", False)
+    paper_droop = paper_row(FIVE, "aggressive", "droop", False)
+    sac, oracle = d["five sac aggressive no EV"], d["five oracle aggressive no EV"]
+    local = d["five droop aggressive no EV"]
+    removed = paper_rl.violation_hours - sac["violation_hours"]
+    beats = "beats" if sac["violation_hours"] < local["violation_hours"] else "does not beat"
+    lines += [""]
+    lines += paragraph(
+        f"Our SAC, trained on the paper's MDP, removes {removed} of the paper's RL's "
+        f"{paper_rl.violation_hours} aggressive violation hours and {beats} our local droop "
+        f"({local['violation_hours']} h); the `oracle` shows that {oracle['violation_hours']} h "
+        "are physically unavoidable with five 500 kW / 400 kvar hubs on this day, which is also "
+        f"why the paper's five-hub droop row ({paper_droop.violation_hours} h) cannot be "
+        "reproduced with this day shape (see [docs/droop.md](docs/droop.md))."
+    )
+    return lines
+
+
+def headline(fleet: dict) -> list[str]:
+    one = {c: fleet["0.05", "890", "mild", c] for c in ("droop", "mpc", "oracle")}
+    five = {c: fleet["0.05", "five", "aggressive", c] for c in ("droop", "mpc", "oracle")}
+    priced = fleet["0.05", "890", "mild", "mpc hour_kwh=450"]
+    bounded = [
+        f"{hubs} {profile} at noise {noise}"
+        for (noise, hubs, profile, name), (hours, _) in fleet.items()
+        if name == "mpc" and hours < fleet[noise, hubs, profile, "oracle"][0]
+    ]
+    verdict = (
+        "`mpc`'s mean hours are at or above the oracle's in every cell"
+        if not bounded
+        else f"`mpc`'s mean hours are below the oracle's in {', '.join(bounded)}"
+    )
+
+    def pair(cell: tuple[float, float]) -> str:
+        return f"{_h(cell[0])} h / {cell[1]:.0f} kWh"
+
+    return paragraph(
+        "Headline (EV constraints, load noise 0.05, fleet seeds 0-19, mean violation hours and "
+        "battery kWh; [docs/fleet-aware.md](docs/fleet-aware.md)): one hub, mild: `droop` "
+        f"{pair(one['droop'])}, `mpc` {pair(one['mpc'])}, `oracle` {_h(one['oracle'][0])} h; "
+        f"five hubs, aggressive: {pair(five['droop'])}, {pair(five['mpc'])}, "
+        f"{_h(five['oracle'][0])} h. {verdict[0].upper()}{verdict[1:]}, and "
+        f"`hour_kwh=450` (one hub, mild) keeps {_h(priced[0])} h at "
+        f"{priced[1] / one['droop'][1]:.2f}x droop's energy."
+    )
+
+
+DAYS = {
+    "none mild": Day("none"),
+    "none aggressive": Day("none", profile="aggressive"),
+    "droop mild no EV": Day("droop", ev=False),
+    "droop mild": Day("droop"),
+    "droop aggressive": Day("droop", profile="aggressive"),
+    "sac mild": Day("sac"),
+    "sac day mild": Day("sac", options={"policy": "day"}),
+    "five sac mild no EV": Day("sac", FIVE, ev=False),
+    "five sac aggressive no EV": Day("sac", FIVE, "aggressive", ev=False),
+    "five droop aggressive no EV": Day("droop", FIVE, "aggressive", ev=False),
+    "five droop-coord aggressive no EV": Day("droop-coord", FIVE, "aggressive", ev=False),
+    "five oracle aggressive no EV": Day("oracle", FIVE, "aggressive", ev=False),
+    "five sac mild": Day("sac", FIVE),
+    "five sac day mild": Day("sac", FIVE, options={"policy": "day"}),
+    "five droop mild": Day("droop", FIVE),
+    "five sac aggressive": Day("sac", FIVE, "aggressive"),
+    "five sac day aggressive": Day("sac", FIVE, "aggressive", options={"policy": "day"}),
+    "five droop aggressive": Day("droop", FIVE, "aggressive"),
+    "five oracle aggressive": Day("oracle", FIVE, "aggressive"),
+    "ieee123 shared": Day(
+        "sac", ("auto:8",), "aggressive", False, {"policy": "shared"}, feeder="ieee123"
+    ),
+    "ieee123 droop": Day("droop", ("auto:8",), "aggressive", False, feeder="ieee123"),
+}
+
+
+def bodies() -> dict[str, str]:
+    fleet = fleet_aware_cells(FLEET_AWARE.read_text(encoding="utf-8"))
+    days = {key: run(day) for key, day in DAYS.items()}
+    return {
+        PARTS[0]: doc_parts.wrap(SCRIPT, glance(days, fleet), PARTS[0]),
+        PARTS[1]: doc_parts.wrap(SCRIPT, headline(fleet), PARTS[1]),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="exit 1 if README.md is stale")
+    args = parser.parse_args(argv)
+    doc_parts.check_markers(SCRIPT, README, PARTS)
+    return doc_parts.rewrite(SCRIPT, README, bodies(), check=args.check)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -100,27 +100,17 @@ def glance(days: dict[str, dict], fleet: dict) -> list[str]:
     d = days
     one_mild = {c: fleet["0.05", "890", "mild", c] for c in ("mpc", "droop", "oracle")}
     rows = [
-        ("baseline, mild", paper_figs(ONE, "mild", "none", True), figs(d["none mild"])),
-        (
-            "baseline, aggressive",
-            paper_figs(ONE, "aggressive", "none", True),
-            figs(d["none aggressive"]),
-        ),
-        (
-            "one hub, droop, no EV, mild",
-            paper_figs(ONE, "mild", "droop", False),
-            figs(d["droop mild no EV"]),
-        ),
-        (
-            "one hub, droop, EV-constrained, mild",
-            paper_figs(ONE, "mild", "droop", True),
-            figs(d["droop mild"]),
-        ),
-        (
-            "one hub, droop, EV-constrained, aggressive",
-            paper_figs(ONE, "aggressive", "droop", True),
-            figs(d["droop aggressive"]),
-        ),
+        (label, paper_figs(day.hubs, day.profile, day.controller, day.ev), figs(d[key]))
+        for label, key in (
+            ("baseline, mild", "none mild"),
+            ("baseline, aggressive", "none aggressive"),
+            ("one hub, droop, no EV, mild", "droop mild no EV"),
+            ("one hub, droop, EV-constrained, mild", "droop mild"),
+            ("one hub, droop, EV-constrained, aggressive", "droop aggressive"),
+        )
+        for day in [DAYS[key]]
+    ]
+    rows += [
         (
             "five hubs, RL, no EV, mild",
             paper_figs(FIVE, "mild", "sac", False),

@@ -1,5 +1,5 @@
-"""The README's results: the table "Results at a glance", the sentence under it, and the
-fleet-aware headline.
+"""The README's results: the table "Results at a glance" and the sentence under it, the
+shipped policies against droop, and the fleet-aware headline.
 
 Run from the repo root: ``python docs/readme_results.py`` rewrites those parts of README.md
 between their ``readme_results.py`` markers (``--check`` exits 1 where they are stale); about
@@ -26,7 +26,7 @@ SCRIPT = "readme_results.py"
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 FLEET_AWARE = ROOT / "docs" / "fleet-aware.md"
-PARTS = ("results at a glance", "fleet-aware headline")
+PARTS = ("results at a glance", "shipped policies", "fleet-aware headline")
 ONE, FIVE = tuple(PAPER_SINGLE_HUB), tuple(PAPER_FIVE_HUBS)
 
 
@@ -186,6 +186,32 @@ def glance(days: dict[str, dict], fleet: dict) -> list[str]:
     return lines
 
 
+def _short(value: float) -> str:
+    """0.985 as .985 (the policies table's compact style)."""
+    text = f"{value:.3f}"
+    return text[1:] if text.startswith("0.") else text
+
+
+def policies_table() -> list[str]:
+    """The shipped SAC policies against the local droop, with and without EV constraints."""
+    lines = [
+        "| hubs, profile | droop, no EV | SAC, no EV | droop, EV | SAC, EV |",
+        "|---|---|---|---|---|",
+    ]
+    for hubs, name in ((ONE, "890"), (FIVE, "five")):
+        for profile in ("mild", "aggressive"):
+            cells = []
+            for ev in (False, True):
+                for controller in ("droop", "sac"):
+                    s = run(Day(controller, hubs, profile, ev))
+                    cells.append(
+                        " / ".join(_short(s[k]) for k in ("mean", "min", "max"))
+                        + f" / {s['violation_hours']}"
+                    )
+            lines.append(f"| {name}, {profile} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def headline(fleet: dict) -> list[str]:
     one = {c: fleet["0.05", "890", "mild", c] for c in ("droop", "mpc", "oracle")}
     five = {c: fleet["0.05", "five", "aggressive", c] for c in ("droop", "mpc", "oracle")}
@@ -247,7 +273,8 @@ def bodies() -> dict[str, str]:
     days = {key: run(day) for key, day in DAYS.items()}
     return {
         PARTS[0]: doc_parts.wrap(SCRIPT, glance(days, fleet), PARTS[0]),
-        PARTS[1]: doc_parts.wrap(SCRIPT, headline(fleet), PARTS[1]),
+        PARTS[1]: doc_parts.wrap(SCRIPT, policies_table(), PARTS[1]),
+        PARTS[2]: doc_parts.wrap(SCRIPT, headline(fleet), PARTS[2]),
     }
 
 

@@ -14,6 +14,7 @@ about a minute); ``--check`` exits 1 where the file is not what this checkout co
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 from pathlib import Path
 
@@ -49,13 +50,20 @@ def controllers(
 
 
 def hours_over_seeds(hubs, profile, name, options, seeds, noise=0.0) -> list[int]:
+    """Violation hours per seed (remembered: docs/readme_results.py reads the same days)."""
+    return list(
+        _hours(tuple(hubs), profile, name, tuple(sorted(options.items())), tuple(seeds), noise)
+    )
+
+
+@functools.cache
+def _hours(hubs, profile, name, options, seeds, noise) -> tuple[int, ...]:
     out = []
     for seed in seeds:
         sim = DaySimulator(Scenario(hubs=hubs, profile=profile, seed=seed, load_noise=noise))
-        out.append(
-            int(sim.run(sim.make_controller(name, options), name=name).summary["violation_hours"])
-        )
-    return out
+        day = sim.run(sim.make_controller(name, dict(options)), name=name)
+        out.append(int(day.summary["violation_hours"]))
+    return tuple(out)
 
 
 def table(

@@ -1,5 +1,5 @@
 """The README's results: the table "Results at a glance" and the sentence under it, the
-shipped policies against droop, and the fleet-aware headline.
+shipped policies against droop, the fleet-day policies' figures, and the fleet-aware headline.
 
 Run from the repo root: ``python docs/readme_results.py`` rewrites those parts of README.md
 between their ``readme_results.py`` markers (``--check`` exits 1 where they are stale); about
@@ -11,6 +11,7 @@ fleet-aware rows over 20 seeds: those are read from docs/fleet-aware.md's genera
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import re
 import sys
 import textwrap
@@ -26,8 +27,15 @@ SCRIPT = "readme_results.py"
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 FLEET_AWARE = ROOT / "docs" / "fleet-aware.md"
-PARTS = ("results at a glance", "shipped policies", "fleet-aware headline")
+PARTS = (
+    "results at a glance",
+    "shipped policies",
+    "day policy, one hub",
+    "day policy, five hubs",
+    "fleet-aware headline",
+)
 ONE, FIVE = tuple(PAPER_SINGLE_HUB), tuple(PAPER_FIVE_HUBS)
+PROFILES = ("mild", "aggressive")
 
 
 @dataclass(frozen=True)
@@ -212,6 +220,94 @@ def policies_table() -> list[str]:
     return lines
 
 
+def _day_policy_table():
+    """docs/day_policy_table.py, whose rows the day-policy parts read (a script beside this;
+    one module per process, so the days it remembers serve both docs)."""
+    if "day_policy_table" not in sys.modules:
+        spec = importlib.util.spec_from_file_location(
+            "day_policy_table", Path(__file__).with_name("day_policy_table.py")
+        )
+        sys.modules["day_policy_table"] = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(sys.modules["day_policy_table"])
+    return sys.modules["day_policy_table"]
+
+
+def _seeds(hours: list[int]) -> str:
+    return (
+        f"{hours[0]} h on every seed" if len(set(hours)) == 1 else ", ".join(map(str, hours)) + " h"
+    )
+
+
+def day_policy_one_hub() -> list[str]:
+    """The one-hub day policy per seed against the paper-MDP policy and droop, and what it
+    removes."""
+    table = _day_policy_table()
+    seeds, day = range(5), {"policy": "day"}
+
+    def hours(profile, name, options=None, noise=0.0, hubs=ONE):
+        return table.hours_over_seeds(hubs, profile, name, options or {}, seeds, noise)
+
+    rows = {p: (hours(p, "sac", day), hours(p, "sac"), hours(p, "droop")) for p in PROFILES}
+    lines = ["| hub 890, EV constraints, fleet seeds 0-4 | day policy | paper-MDP policy | droop |"]
+    lines.append("|---|---|---|---|")
+    for profile, (d, sac, droop) in rows.items():
+        lines.append(f"| {profile} | {_seeds(d)} | {_seeds(sac)} | {_seeds(droop)} |")
+    d, sac, droop = rows["mild"]
+    fewer = [b - a for a, b in zip(d, droop, strict=True)]
+    oracle = hours("mild", "oracle")[0]
+    noisy_day = sum(hours("mild", "sac", day, 0.05)) / 5
+    noisy_droop = sum(hours("mild", "droop", noise=0.05)) / 5
+    unseen = table.UNSEEN
+    unseen_day = sum(hours(unseen, "sac", day)) / 5
+    unseen_droop = sum(hours(unseen, "droop")) / 5
+    free = {p: run(Day("sac", ONE, p, False, {"policy": "day"})) for p in PROFILES}
+    free_sac = {p: run(Day("sac", ONE, p, False)) for p in PROFILES}
+    paper_rl = paper_row(ONE, "mild", "sac", True)
+    as_droop = "as droop" if unseen_day == unseen_droop else f"against droop's {unseen_droop:.1f}"
+    lines += [""]
+    lines += paragraph(
+        f"It removes {sac[0] - d[0]} of the paper-MDP policy's {sac[0]} mild hours on seed 0 "
+        f"(the paper's RL: {paper_rl.violation_hours}) and {min(fewer)}-{max(fewer)} of droop's "
+        f"per seed (the `oracle`, with the same fleet: {oracle} h); at `--load-noise 0.05` "
+        f"{noisy_day:.1f} h against droop's {noisy_droop:.1f}, on the unseen evening-commuters "
+        f"day {unseen_day:.0f} h {as_droop}. Without EV limits (no training day had none) it "
+        f"gives mild {free['mild']['violation_hours']} h and aggressive "
+        f"{free['aggressive']['violation_hours']} h (the paper-MDP policy: "
+        f"{free_sac['mild']['violation_hours']} and {free_sac['aggressive']['violation_hours']})."
+    )
+    return lines
+
+
+def day_policy_five_hubs() -> list[str]:
+    """The five-hub day policy's mean hours against droop and the paper-MDP policy."""
+    table = _day_policy_table()
+    seeds, day = range(5), {"policy": "day"}
+
+    def mean(profile, name, options, noise):
+        return sum(table.hours_over_seeds(FIVE, profile, name, options, seeds, noise)) / 5
+
+    def cells(noise):
+        out = {}
+        for profile in ("mild", "aggressive", table.UNSEEN):
+            got = [mean(profile, "sac", day, noise), mean(profile, "droop", {}, noise)]
+            got.append(mean(profile, "sac", {}, noise))
+            out[profile] = got
+        return out
+
+    plain, noisy = cells(0.0), cells(0.05)
+    m, a, u = (plain[p] for p in ("mild", "aggressive", table.UNSEEN))
+    nm, na, nu = (noisy[p] for p in ("mild", "aggressive", table.UNSEEN))
+    return paragraph(
+        f"EV constraints, fleet seeds 0-4, mean violation hours: mild {m[0]:.1f} (droop "
+        f"{m[1]:.1f}, paper-MDP `sac` {m[2]:.1f}), aggressive {a[0]:.1f} ({a[1]:.1f}, "
+        f"{a[2]:.1f}), and on a day shape it never saw (evening peak, commuters away at midday, "
+        f"`tests/data/evening-commuters.csv`) {u[0]:.1f} ({u[1]:.1f}, {u[2]:.1f}); at "
+        f"`--load-noise 0.05` mild {nm[0]:.1f} ({nm[1]:.1f}, {nm[2]:.1f}), aggressive "
+        f"{na[0]:.1f} ({na[1]:.1f}, {na[2]:.1f}), evening-commuters {nu[0]:.1f} ({nu[1]:.1f}, "
+        f"{nu[2]:.1f})."
+    )
+
+
 def headline(fleet: dict) -> list[str]:
     one = {c: fleet["0.05", "890", "mild", c] for c in ("droop", "mpc", "oracle")}
     five = {c: fleet["0.05", "five", "aggressive", c] for c in ("droop", "mpc", "oracle")}
@@ -274,7 +370,9 @@ def bodies() -> dict[str, str]:
     return {
         PARTS[0]: doc_parts.wrap(SCRIPT, glance(days, fleet), PARTS[0]),
         PARTS[1]: doc_parts.wrap(SCRIPT, policies_table(), PARTS[1]),
-        PARTS[2]: doc_parts.wrap(SCRIPT, headline(fleet), PARTS[2]),
+        PARTS[2]: doc_parts.wrap(SCRIPT, day_policy_one_hub(), PARTS[2]),
+        PARTS[3]: doc_parts.wrap(SCRIPT, day_policy_five_hubs(), PARTS[3]),
+        PARTS[4]: doc_parts.wrap(SCRIPT, headline(fleet), PARTS[4]),
     }
 
 

@@ -50,7 +50,18 @@ class Day:
     feeder: str = "ieee34"
 
 
+#: Days already run in this process (the tables share many), by the day's repr.
+_RUNS: dict[str, dict] = {}
+
+
 def run(day: Day) -> dict:
+    """The day's summary (run once per process)."""
+    if repr(day) not in _RUNS:
+        _RUNS[repr(day)] = _run(day)
+    return _RUNS[repr(day)]
+
+
+def _run(day: Day) -> dict:
     scenario = Scenario(
         feeder=day.feeder, hubs=day.hubs, profile=day.profile, ev_constraints=day.ev
     )

@@ -32,6 +32,7 @@ PARTS = (
     "shipped policies",
     "day policy, one hub",
     "day policy, five hubs",
+    "shared policy",
     "fleet-aware headline",
 )
 ONE, FIVE = tuple(PAPER_SINGLE_HUB), tuple(PAPER_FIVE_HUBS)
@@ -231,16 +232,18 @@ def policies_table() -> list[str]:
     return lines
 
 
+def _sibling(name: str):
+    """``docs/<name>.py``, a script beside this one whose rows a part reads (one module per
+    process, so the days it remembers serve both docs)."""
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, Path(__file__).with_name(f"{name}.py"))
+        sys.modules[name] = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(sys.modules[name])
+    return sys.modules[name]
+
+
 def _day_policy_table():
-    """docs/day_policy_table.py, whose rows the day-policy parts read (a script beside this;
-    one module per process, so the days it remembers serve both docs)."""
-    if "day_policy_table" not in sys.modules:
-        spec = importlib.util.spec_from_file_location(
-            "day_policy_table", Path(__file__).with_name("day_policy_table.py")
-        )
-        sys.modules["day_policy_table"] = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(sys.modules["day_policy_table"])
-    return sys.modules["day_policy_table"]
+    return _sibling("day_policy_table")
 
 
 def _seeds(hours: list[int]) -> str:
@@ -319,6 +322,32 @@ def day_policy_five_hubs() -> list[str]:
     )
 
 
+def shared_policy() -> list[str]:
+    """The shared policy's hours, read from docs/feeders.md (as docs/shared-policy.md's are)."""
+    summary = _sibling("shared_policy_summary")
+    rows = summary.feeder_rows(summary.FEEDERS.read_text(encoding="utf-8"))
+    shared, droop = f"{summary.SHARED} (no EV)", "Droop (no EV)"
+
+    def h(feeder: str, day: str, label: str) -> int:
+        return rows[feeder, day, label]["hours"]
+
+    ev = f"{summary.SHARED} (EV-constr.)"
+    s85, d85 = (h("ieee8500", "mild", x) for x in (shared, droop))
+    return paragraph(
+        f"IEEE 123 without EVs: {h('ieee123', 'mild', shared)} / "
+        f"{h('ieee123', 'aggressive', shared)} violation hours on the mild / aggressive day (droop "
+        f"{h('ieee123', 'mild', droop)} / {h('ieee123', 'aggressive', droop)}). Zero-shot "
+        "([docs/feeders.md](docs/feeders.md), `sac policy=shared`): IEEE 34's five hubs "
+        f"{h('ieee34', 'mild', shared)} h mild and {h('ieee34', 'aggressive', shared)} h "
+        f"aggressive (droop {h('ieee34', 'aggressive', droop)}, the oracle "
+        f"{h('ieee34', 'aggressive', 'oracle (no EV)')}) but an hourly mean up to "
+        f"{rows['ieee34', 'mild', shared]['max']:.3f} in light hours; IEEE 8500 "
+        f"{'worse than' if s85 > d85 else 'as'} droop ({s85} h mild against {d85}); with EV "
+        f"constraints IEEE 123 mild {h('ieee123', 'mild', ev)} h (droop "
+        f"{h('ieee123', 'mild', 'Droop (EV-constr.)')})."
+    )
+
+
 def headline(fleet: dict) -> list[str]:
     one = {c: fleet["0.05", "890", "mild", c] for c in ("droop", "mpc", "oracle")}
     five = {c: fleet["0.05", "five", "aggressive", c] for c in ("droop", "mpc", "oracle")}
@@ -383,7 +412,8 @@ def bodies() -> dict[str, str]:
         PARTS[1]: doc_parts.wrap(SCRIPT, policies_table(), PARTS[1]),
         PARTS[2]: doc_parts.wrap(SCRIPT, day_policy_one_hub(), PARTS[2]),
         PARTS[3]: doc_parts.wrap(SCRIPT, day_policy_five_hubs(), PARTS[3]),
-        PARTS[4]: doc_parts.wrap(SCRIPT, headline(fleet), PARTS[4]),
+        PARTS[4]: doc_parts.wrap(SCRIPT, shared_policy(), PARTS[4]),
+        PARTS[5]: doc_parts.wrap(SCRIPT, headline(fleet), PARTS[5]),
     }
 
 

@@ -130,3 +130,26 @@ def test_an_upgraded_plugin_reports_its_new_version_in_the_same_process(plugin_d
     shutil.rmtree(root / "acme_up-1.0.dist-info")
     plugin_dist("acme-up", "2.0", {}, {"up": "acme_up:Half"})
     assert {i.name: i for i in registry.describe_all()}["up"].version == "2.0"
+
+
+def test_entry_points_are_scanned_once_per_path_state(plugin_dist, monkeypatch):
+    """A ``compare`` looks a controller up per row: one scan serves them while no folder on
+    ``sys.path`` changes; a distribution installed into one (its mtime moves) is seen."""
+    import os
+
+    root = plugin_dist("acme-once", "1.0", {"acme_once": GOOD}, {"once": "acme_once:Half"})
+    scans = []
+    scan = registry._scan
+    monkeypatch.setattr(registry, "_scan", lambda: scans.append(1) or scan())
+    os.utime(root, ns=(1_000_000_000, 1_000_000_000))  # long settled
+    assert "once" in registry.available()
+    assert registry.load("once").__name__ == "Half"
+    assert "once" in registry.available()
+    assert len(scans) == 1
+    plugin_dist("acme-twice", "1.0", {"acme_twice": GOOD}, {"twice": "acme_twice:Half"})
+    assert registry.load("twice").__name__ == "Half"  # the folder changed just now: rescanned
+    assert len(scans) == 2
+    os.utime(root, ns=(2_000_000_000, 2_000_000_000))
+    assert {"once", "twice"} <= set(registry.available())
+    assert registry.available() == registry.available()
+    assert len(scans) == 3  # the new mtime once, then the cache

@@ -14,6 +14,9 @@ from __future__ import annotations
 
 import difflib
 import importlib
+import os
+import sys
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib.metadata import EntryPoint, entry_points
@@ -65,8 +68,50 @@ def _origin(ep: EntryPoint) -> tuple[str, str]:
     return origin
 
 
+#: (``sys.path`` state, entry points by name) of the last :func:`_grouped` scan.
+_GROUPED: tuple[tuple[tuple[str, int | None], ...], dict[str, list[EntryPoint]]] | None = None
+
+
+#: A folder changed this recently (ns) is scanned again whatever its mtime says: file times
+#: tick coarsely, so two changes inside one tick can leave the same mtime.
+_SETTLED_NS = 2_000_000_000
+
+
+def _path_state() -> tuple[tuple[str, int | None], ...] | None:
+    """Each ``sys.path`` entry with its modification time: a distribution installed into a
+    folder (or a folder added to the path) changes it. importlib.metadata caches a folder's
+    listing on the same mtime, so a scan with the same state would find the same entries.
+    ``None`` when a folder changed within :data:`_SETTLED_NS` (no state to trust)."""
+    state = []
+    recent = time.time_ns() - _SETTLED_NS
+    for entry in sys.path:
+        try:
+            mtime = os.stat(entry or ".").st_mtime_ns
+        except (OSError, TypeError, ValueError):
+            state.append((str(entry), None))
+            continue
+        if mtime > recent:
+            return None
+        state.append((entry, mtime))
+    return tuple(state)
+
+
 def _grouped() -> dict[str, list[EntryPoint]]:
-    """Entry points by name; the same (name, target, distribution) found twice counts once."""
+    """Entry points by name; the same (name, target, distribution) found twice counts once.
+
+    Scanned once per ``sys.path`` state (:func:`_path_state`): a scan reads every installed
+    distribution's entry points (~10 ms here), and a ``compare`` asks once per row."""
+    global _GROUPED
+    state = _path_state()
+    if state is not None and _GROUPED is not None and _GROUPED[0] == state:
+        return {name: list(eps) for name, eps in _GROUPED[1].items()}
+    found = _scan()
+    _GROUPED = None if state is None else (state, found)
+    return {name: list(eps) for name, eps in found.items()}
+
+
+def _scan() -> dict[str, list[EntryPoint]]:
+    """:func:`_grouped`'s scan of the installed distributions."""
     found: dict[str, list[EntryPoint]] = {}
     seen: set[tuple[str, str, str]] = set()
     for ep in entry_points(group=GROUP):

@@ -104,7 +104,7 @@ def test_broken_weights_are_config_errors_naming_the_file(tmp_path):
         load_policy(tmp_path / "cut.json")
 
 
-HEAVY = ("torch", "stable_baselines3")
+HEAVY = ("torch", "stable_baselines3", "gymnasium")
 
 
 @pytest.mark.parametrize(
@@ -136,7 +136,7 @@ HEAVY = ("torch", "stable_baselines3")
     ],
     ids=lambda a: a[0],
 )
-def test_deploying_sac_imports_no_torch(args, tmp_path):
+def test_deploying_sac_imports_no_torch_and_no_gymnasium(args, tmp_path):
     code = (
         "import sys\nfrom click.testing import CliRunner\nfrom v2gctl.cli import main\n"
         f"r = CliRunner().invoke(main, {[*args, '--output', str(tmp_path / 'out')]!r})\n"

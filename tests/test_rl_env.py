@@ -24,6 +24,29 @@ def test_registered_on_import():
     assert isinstance(env.unwrapped, VoltageRegulationEnv)
 
 
+@pytest.mark.parametrize(
+    ("imports", "gymnasium_after"),
+    [
+        ("import gymnasium, v2gctl.rl", True),  # gymnasium first: the package registers
+        ("import v2gctl.rl.day_env", True),  # either env module registers both
+        ("import v2gctl.rl; v2gctl.rl.ENV_ID", True),  # reading a name registers
+        ("import v2gctl.rl, v2gctl.rl.policy_files", False),  # deployment: no gymnasium
+    ],
+)
+def test_envs_are_registered_whenever_gymnasium_is_there(imports, gymnasium_after):
+    import subprocess
+    import sys
+
+    code = (
+        f"{imports}\nimport sys\nloaded = 'gymnasium' in sys.modules\nimport gymnasium as gym\n"
+        "print(loaded, [i in gym.registry for i in ('v2gctl/VoltageRegulation-v0',"
+        " 'v2gctl/VoltageRegulationDay-v0')])"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    registered = [gymnasium_after, gymnasium_after]
+    assert out.stdout.strip() == f"{gymnasium_after} {registered}"
+
+
 @pytest.mark.parametrize("observation", ["paper", "centered"])
 def test_gymnasium_and_sb3_checkers_pass(observation):
     from gymnasium.utils.env_checker import check_env

@@ -18,6 +18,7 @@ energy for the hours it can fix (``v2gctl train --phase1 --episode day``).
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Sequence
 from typing import Any
 
@@ -242,3 +243,7 @@ def register() -> None:
     """Register :data:`DAY_ENV_ID` with gymnasium (idempotent)."""
     if DAY_ENV_ID not in gym.registry:
         gym.register(id=DAY_ENV_ID, entry_point="v2gctl.rl.day_env:DayFleetEnv")
+
+
+# Importing either env registers both, as importing the package did (v2gctl.rl's docstring).
+importlib.import_module("v2gctl.rl").register()

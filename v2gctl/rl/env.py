@@ -19,6 +19,7 @@ Each environment owns its own :class:`~v2gctl.engine.FeederEngine` (one OpenDSS 
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Sequence
 from typing import Any
 
@@ -200,3 +201,7 @@ def register() -> None:
             entry_point="v2gctl.rl.env:VoltageRegulationEnv",
             max_episode_steps=None,
         )
+
+
+# Importing either env registers both, as importing the package did (v2gctl.rl's docstring).
+importlib.import_module("v2gctl.rl").register()

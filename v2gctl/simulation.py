@@ -42,6 +42,8 @@ MIN_DAMPING = 1 / 64
 _ZERO = np.array(0.0)
 #: ``x.sum()`` without its Python layer (``np.add.reduce(x, None)`` is that sum).
 _add = np.add.reduce
+#: ``np.max(x)`` without its Python layer (``np.maximum.reduce(x, None)``; nan propagates).
+_max = np.maximum.reduce
 
 
 @dataclass(frozen=True)
@@ -318,7 +320,7 @@ class DaySimulator:
         last_residual = np.inf
         for iteration in range(MAX_INNER_ITERATIONS):
             step = self._request(controller, hour, lam, v, iteration) - action
-            residual = float(np.max(np.abs(step)))
+            residual = float(_max(np.abs(step), None))
             if iteration > 0 and residual < tolerance:
                 return v, action, dispatch, iteration, True
             if residual >= last_residual:

@@ -23,7 +23,7 @@ Because each hub's voltage depends on every hub's injection, the controller is
 from __future__ import annotations
 
 import itertools
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -31,6 +31,19 @@ import numpy as np
 
 from v2gctl.controllers.base import Controller, ControllerContext, Observation
 from v2gctl.errors import ConfigError
+
+
+def _numpy_interp() -> Callable[..., np.ndarray]:
+    """numpy's compiled ``interp`` (what ``np.interp`` calls for real points, without its
+    Python layer); ``np.interp`` itself where numpy's internals differ."""
+    try:
+        from numpy._core.multiarray import interp
+    except ImportError:
+        return np.interp
+    return interp
+
+
+_interp = _numpy_interp()
 
 
 @dataclass(frozen=True)
@@ -43,8 +56,13 @@ class Curve:
     v: tuple[float, ...]
     y: tuple[float, ...]
 
+    def __post_init__(self) -> None:
+        # np.interp's arrays of the points, made once: a closed-loop day calls the curves
+        # about two thousand times (the same float64 arrays np.interp would convert).
+        object.__setattr__(self, "_points", (np.array(self.v, float), np.array(self.y, float)))
+
     def __call__(self, v: np.ndarray) -> np.ndarray:
-        return np.interp(v, self.v, self.y)
+        return _interp(v, *self._points)
 
     @classmethod
     def parse(cls, text: str, *, what: str = "curve") -> Curve:
@@ -176,10 +194,10 @@ class Droop(Controller):
 
     def signal_voltages(self, observation: Observation) -> np.ndarray:
         """The voltage (pu) each hub reacts to, shape ``(n_hubs,)``."""
-        v = np.asarray(observation.node_voltages_pu, dtype=float)
-        n = self.context.n_hubs
         if self.signal == "local-mean":
             return np.asarray(observation.hub_voltages_pu, dtype=float)
+        v = np.asarray(observation.node_voltages_pu, dtype=float)
+        n = self.context.n_hubs
         if self.signal == "local-min":
             return np.array([v[idx].min() for idx in self.context.hub_node_indices])
         if self.signal == "feeder-min":
@@ -188,9 +206,13 @@ class Droop(Controller):
 
     def act(self, observation: Observation) -> np.ndarray:
         v = self.signal_voltages(observation)
-        a_p = self.volt_watt(v) if self.mode != "volt-var" else np.zeros_like(v)
-        a_q = self.volt_var(v) if self.mode != "volt-watt" else np.zeros_like(v)
-        return np.column_stack([a_p, a_q])
+        # Columns (a_P, a_Q), as np.column_stack would stack them, at a fraction of its cost.
+        action = np.zeros((len(v), 2))
+        if self.mode != "volt-var":
+            action[:, 0] = self.volt_watt(v)
+        if self.mode != "volt-watt":
+            action[:, 1] = self.volt_var(v)
+        return action
 
 
 class CoordinatedDroop(Droop):

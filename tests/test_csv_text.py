@@ -7,7 +7,7 @@ import pandas as pd
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from v2gctl.csv_text import _fast_csv, frame_to_csv
+from v2gctl.csv_text import _fast_csv, columns_to_csv, frame_to_csv, matrix_to_csv
 from v2gctl.simulation import DaySimulator, Scenario
 
 
@@ -41,6 +41,29 @@ def test_bytes_equal_pandas(kinds, data, index):
     assert frame_to_csv(frame, index=index) == _pandas(frame, index)
     if "str" not in kinds and len(kinds) + index > 1:  # pandas only for odd strings, one column
         assert _fast_csv(frame, index, "%.10g") == _pandas(frame, index)
+    # The same table from its arrays (a day's hourly.csv): pandas' bytes, or None for pandas.
+    arrays = {
+        k: np.array(v, dtype=object) if "str" in k else np.array(v) for k, v in columns.items()
+    }
+    text = columns_to_csv(arrays)
+    assert text is None or text == _pandas(pd.DataFrame(arrays), False)
+    if "str" not in kinds and len(kinds) > 1:
+        assert text is not None
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    matrix=st.lists(
+        st.lists(floats | st.just(float("nan")), min_size=3, max_size=3), min_size=1, max_size=4
+    )
+)
+def test_a_matrix_with_its_row_numbers_is_pandas_bytes(matrix):
+    """voltages.csv from the day's matrix: ``pd.DataFrame(matrix, columns=names)`` with its
+    index named ``hour``, as :func:`frame_to_csv` writes it (``index=True``)."""
+    values = np.array(matrix, dtype=float)
+    frame = pd.DataFrame(values, columns=["a.1", "b.2", "c.3"])
+    frame.index.name = "hour"
+    assert matrix_to_csv(values, ("a.1", "b.2", "c.3"), "hour") == _pandas(frame, True)
 
 
 def test_a_simulated_days_files_take_the_fast_path_and_equal_pandas():
@@ -49,3 +72,7 @@ def test_a_simulated_days_files_take_the_fast_path_and_equal_pandas():
     for frame, index in ((result.hourly, False), (result.voltages, True)):
         fast = _fast_csv(frame, index, "%.10g")
         assert fast is not None and fast == _pandas(frame, index)
+    assert columns_to_csv(result.columns) == _pandas(result.hourly, False)
+    assert matrix_to_csv(result.voltage_matrix, result.node_names, "hour") == _pandas(
+        result.voltages, True
+    )

@@ -11,6 +11,7 @@ dtypes) is handed to pandas.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -53,6 +54,54 @@ def _fast_csv(frame: pd.DataFrame, index: bool, float_format: str) -> str | None
         names.insert(0, "" if frame.index.name is None else frame.index.name)
         formats.insert(0, converted[0])
         values.insert(0, converted[1])
+    return _joined(names, formats, values)
+
+
+def columns_to_csv(columns: Mapping[str, np.ndarray], float_format: str = "%.10g") -> str | None:
+    """``pd.DataFrame(columns)``'s :func:`frame_to_csv` text (no index) from the arrays
+    themselves, or ``None`` where that needs pandas: a day's hourly table is written without
+    building a DataFrame (a ``compare`` writes a dozen)."""
+    arrays = list(columns.values())
+    if not arrays or any(type(a) is not np.ndarray or a.ndim != 1 for a in arrays):
+        return None
+    if any(len(a) != len(arrays[0]) for a in arrays):
+        return None  # pandas refuses it: let it say so
+    formats, values = [], []
+    for array in arrays:
+        converted = _array_column(array, float_format)
+        if converted is None:
+            return None
+        formats.append(converted[0])
+        values.append(converted[1])
+    return _joined(list(columns), formats, values)
+
+
+def matrix_to_csv(
+    matrix: np.ndarray, names: Sequence[str], index_name: str, float_format: str = "%.10g"
+) -> str | None:
+    """:func:`frame_to_csv` (``index=True``) of ``pd.DataFrame(matrix, columns=names)`` whose
+    index (0, 1, ...) is named ``index_name``, from the matrix itself (``None``: pandas)."""
+    if type(matrix) is not np.ndarray or matrix.ndim != 2 or matrix.dtype != np.float64:
+        return None
+    names = list(names)
+    if len(names) != matrix.shape[1] or len(set(names)) != len(names):
+        return None
+    if not np.isnan(matrix).any():
+        formats, values = [float_format] * len(names), matrix.T.tolist()
+    else:
+        formats, values = [], []
+        for column in matrix.T:
+            converted = _array_column(column, float_format)
+            if converted is None:
+                return None
+            formats.append(converted[0])
+            values.append(converted[1])
+    index = list(range(matrix.shape[0]))
+    return _joined([index_name, *names], ["%d", *formats], [index, *values])
+
+
+def _joined(names: list[Any], formats: list[str], values: list[list[Any]]) -> str | None:
+    """The header and one ``format % row`` per row (``None`` for names pandas would quote)."""
     if len(names) < 2 or not all(isinstance(n, str) and _plain(n) for n in names):
         return None  # the csv module quotes a row's only field when it is empty
     header = ",".join(names) + "\n"
@@ -68,8 +117,17 @@ def _all_float64(frame: pd.DataFrame) -> bool:
 def _column(column: pd.Series, float_format: str) -> tuple[str, list[Any]] | None:
     """The ``%`` conversion and the Python values of one column, or None for pandas."""
     dtype = column.dtype
+    if isinstance(dtype, np.dtype) and dtype.kind in "fiub":
+        return _array_column(column.to_numpy(), float_format)
+    if dtype.kind == "O" or isinstance(dtype, pd.StringDtype):
+        return _strings(column.to_numpy(dtype=object).tolist())
+    return None
+
+
+def _array_column(data: np.ndarray, float_format: str) -> tuple[str, list[Any]] | None:
+    """:func:`_column` of a column's numpy array (what a DataFrame built from it holds)."""
+    dtype = data.dtype
     if dtype == np.float64:
-        data = column.to_numpy()
         missing = np.isnan(data)
         if missing.any():  # pandas writes a missing value as an empty field
             cells = [float_format % v for v in data.tolist()]
@@ -77,14 +135,19 @@ def _column(column: pd.Series, float_format: str) -> tuple[str, list[Any]] | Non
                 cells[i] = ""
             return "%s", cells
         return float_format, data.tolist()
-    if dtype.kind in "iu" and isinstance(dtype, np.dtype):
-        return "%d", column.to_numpy().tolist()
+    if dtype.kind in "iu":
+        return "%d", data.tolist()
     if dtype == np.bool_:
-        return "%s", column.to_numpy().tolist()
-    if dtype.kind == "O" or isinstance(dtype, pd.StringDtype):
-        data = column.to_numpy(dtype=object).tolist()
-        if all(type(v) is str and _plain(v) for v in data):
-            return "%s", data
+        return "%s", data.tolist()
+    if dtype.kind == "O":
+        return _strings(data.tolist())
+    return None
+
+
+def _strings(data: list[Any]) -> tuple[str, list[Any]] | None:
+    """Plain strings as they are; anything else (quoting, missing values) for pandas."""
+    if all(type(v) is str and _plain(v) for v in data):
+        return "%s", data
     return None
 
 

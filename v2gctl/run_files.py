@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from v2gctl.errors import ConfigError
-from v2gctl.outputs import write_csv, write_json
+from v2gctl.outputs import atomic_write_text, write_csv, write_json
 from v2gctl.profiles import HOURS
 from v2gctl.simulation import DayResult
 
@@ -54,9 +54,23 @@ def day_record(result: DayResult) -> dict[str, Any]:
 
 
 def write_day(result: DayResult, folder: Path, prefix: str = "") -> None:
-    """Write ``hourly.csv``, ``voltages.csv`` and ``summary.json`` (atomically) into ``folder``."""
-    write_csv(folder / f"{prefix}hourly.csv", result.hourly)
-    write_csv(folder / f"{prefix}voltages.csv", result.voltages, index=True)
+    """Write ``hourly.csv``, ``voltages.csv`` and ``summary.json`` (atomically) into ``folder``.
+
+    The tables' text comes from the day's arrays (:func:`~v2gctl.csv_text.columns_to_csv`,
+    the bytes of ``result.hourly`` and ``result.voltages`` written by :func:`write_csv`):
+    no DataFrame is built unless a column needs pandas."""
+    from v2gctl.csv_text import columns_to_csv, matrix_to_csv
+
+    hourly = columns_to_csv(result.columns)
+    if hourly is None:
+        write_csv(folder / f"{prefix}hourly.csv", result.hourly)
+    else:
+        atomic_write_text(folder / f"{prefix}hourly.csv", hourly)
+    voltages = matrix_to_csv(result.voltage_matrix, result.node_names, "hour")
+    if voltages is None:
+        write_csv(folder / f"{prefix}voltages.csv", result.voltages, index=True)
+    else:
+        atomic_write_text(folder / f"{prefix}voltages.csv", voltages)
     write_json(folder / f"{prefix}summary.json", {**day_record(result), "versions": versions()})
 
 

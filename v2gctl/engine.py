@@ -351,8 +351,21 @@ class FeederEngine:
         # Unchanged setpoints (idle hubs, a settled controller) are the common case: Python
         # lists compare a few hubs several times faster than numpy, with the same == (-0.0 ==
         # 0.0, nan != nan); anything else (a scalar to broadcast, a bad shape) goes on below.
-        asked = [np.asarray(p_kw, dtype=float).tolist(), np.asarray(q_kvar, dtype=float).tolist()]
+        p, q = np.asarray(p_kw, dtype=float), np.asarray(q_kvar, dtype=float)
+        asked = [p.tolist(), q.tolist()]
         if asked == self._setpoint_lists:
+            return
+        if p.shape == q.shape == (len(self._gen_order),):
+            # One value per hub: lists that differ hold a value whose == differs, so the
+            # arrays differ too. The lists kept are these; the generators get their floats.
+            new = np.empty_like(self._setpoints)
+            new[:, 0], new[:, 1] = p, q
+            self._last_v = None
+            self._setpoint_array, self._setpoint_lists = new, asked
+            self._any_setpoint = any(asked[0]) or any(asked[1])
+            write = self._write_gen
+            for idx, p_one, q_one in zip(self._gen_order, *asked, strict=True):
+                write(idx, p_one, q_one)
             return
         new = np.empty_like(self._setpoints)
         new[:, 0], new[:, 1] = p_kw, q_kvar

@@ -138,6 +138,10 @@ def test_entry_points_are_scanned_once_per_path_state(plugin_dist, monkeypatch):
     import os
 
     root = plugin_dist("acme-once", "1.0", {"acme_once": GOOD}, {"once": "acme_once:Half"})
+    assert registry._path_state() is None  # a folder on the path changed just now: no cache
+    # From here on only the mtimes decide (another path folder touched meanwhile, such as
+    # the working directory, must not turn the cache off in this test).
+    monkeypatch.setattr(registry, "_SETTLED_NS", 0)
     scans = []
     scan = registry._scan
     monkeypatch.setattr(registry, "_scan", lambda: scans.append(1) or scan())
@@ -147,7 +151,7 @@ def test_entry_points_are_scanned_once_per_path_state(plugin_dist, monkeypatch):
     assert "once" in registry.available()
     assert len(scans) == 1
     plugin_dist("acme-twice", "1.0", {"acme_twice": GOOD}, {"twice": "acme_twice:Half"})
-    assert registry.load("twice").__name__ == "Half"  # the folder changed just now: rescanned
+    assert registry.load("twice").__name__ == "Half"  # the folder's mtime moved: rescanned
     assert len(scans) == 2
     os.utime(root, ns=(2_000_000_000, 2_000_000_000))
     assert {"once", "twice"} <= set(registry.available())

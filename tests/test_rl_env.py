@@ -30,7 +30,9 @@ def test_registered_on_import():
         ("import gymnasium, v2gctl.rl", True),  # gymnasium first: the package registers
         ("import v2gctl.rl.day_env", True),  # either env module registers both
         ("import v2gctl.rl; v2gctl.rl.ENV_ID", True),  # reading a name registers
-        ("import v2gctl.rl, v2gctl.rl.policy_files", False),  # deployment: no gymnasium
+        # Deployment imports no gymnasium; importing it afterwards registers the envs.
+        ("import v2gctl.rl, v2gctl.rl.policy_files", False),
+        ("import v2gctl.rl", False),
     ],
 )
 def test_envs_are_registered_whenever_gymnasium_is_there(imports, gymnasium_after):
@@ -43,8 +45,7 @@ def test_envs_are_registered_whenever_gymnasium_is_there(imports, gymnasium_afte
         " 'v2gctl/VoltageRegulationDay-v0')])"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    registered = [gymnasium_after, gymnasium_after]
-    assert out.stdout.strip() == f"{gymnasium_after} {registered}"
+    assert out.stdout.strip() == f"{gymnasium_after} [True, True]"
 
 
 @pytest.mark.parametrize("observation", ["paper", "centered"])

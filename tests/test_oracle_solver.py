@@ -12,7 +12,7 @@ from scipy.optimize import linprog
 
 from v2gctl.engine import FeederEngine, HubModel
 from v2gctl.optimal.sensitivity import SensitivityCache, jacobian, solve_at
-from v2gctl.optimal.slp import POLYGON, HourLimits, HourLP
+from v2gctl.optimal.slp import EQUAL_TOL, POLYGON, HourLimits, HourLP, solve_hour
 
 
 @pytest.fixture(scope="module")
@@ -149,3 +149,36 @@ def test_fleet_copy_is_independent_and_equal():
     for h in range(8, 16):
         hour(replay, h, 200.0)
     assert replay.summary() == twin.summary()
+
+
+@pytest.fixture(scope="module")
+def five_hubs(ieee34_master):
+    eng = FeederEngine(ieee34_master)
+    eng.add_hubs(["890", "844", "832", "830", "860"], HubModel(vminpu=0.9))
+    return eng
+
+
+def _five_hub_limits(ev: bool) -> HourLimits:
+    p, q = np.full(5, 500.0), np.full(5, 400.0)
+    if not ev:  # rated hubs: they may charge as well as discharge
+        return HourLimits(-p, p, q)
+    s_cap = np.array([1400.0, 400.0, 900.0, 1600.0, 900.0])  # a fleet's share per hub
+    return HourLimits(np.zeros(5), p, q, s_cap=s_cap, eta=0.96, apparent=True)
+
+
+@pytest.mark.parametrize("ev", [False, True], ids=["grid", "ev"])
+@pytest.mark.parametrize("lam", [1.35, 1.65, 1.8, 2.1, 2.28, 2.46])
+def test_hour_slp_converges_before_its_cap(five_hubs, lam, ev):
+    """The five-hub aggressive day's hours (before, several stopped at the 25-iteration cap,
+    zigzagging on the target mean, up to 5 % above their 500-iteration cost): the SLP stops
+    by itself, and its default run ends where a 500-iteration run ends (cost within 0.1 %,
+    violation within EQUAL_TOL)."""
+    five_hubs.set_load_multiplier(lam)
+    cap = np.maximum(1.05, solve_at(five_hubs, np.zeros(10)))
+    limits = _five_hub_limits(ev)
+    sol = solve_hour(five_hubs, limits, 0.9503, cap)
+    ref = solve_hour(five_hubs, limits, 0.9503, cap, max_iterations=500)
+    assert ref.iterations < 50
+    assert sol.violation <= ref.violation + EQUAL_TOL
+    assert sol.violation <= 3 * EQUAL_TOL  # each of these hours can reach the target
+    assert sol.cost <= ref.cost * 1.001 + 1e-3

@@ -49,8 +49,8 @@ from v2gctl.engine import FeederEngine
 from v2gctl.errors import SolveError
 from v2gctl.optimal.sensitivity import SensitivityCache, solve_at
 from v2gctl.optimal.slp import (
+    EQUAL_TOL,
     POLYGON,
-    VIOLATION_TOL,
     HourLimits,
     mean,
     solve_hour,
@@ -328,7 +328,7 @@ class DayPlanner:
         # A warm start that ends worse than the idle hubs is trapped: solve from idle too.
         # (Re-solving every warm answer short of its target from idle, as before, found the
         # same violation to ~1e-8 pu, OpenDSS's own noise, at ~5 ms each.)
-        idle = violation(v_idle, target, cap) + VIOLATION_TOL
+        idle = violation(v_idle, target, cap) + EQUAL_TOL
         if x0 is not None and sol.violation > max(idle, 1e-6) and x0.any():
             cold = solve_hour(self.engine, limits, target, cap, None, sensitivities=cache)
             if (cold.violation, cold.cost) < (sol.violation, sol.cost):

@@ -10,7 +10,8 @@ point with the sensitivities of :mod:`~v2gctl.optimal.sensitivity`:
 2. the *cost*: the battery energy the dispatch draws (:class:`HourLimits` says how).
 
 Each iterate is checked with a full OpenDSS solve and kept only if it is really better
-(a trust region shrinks otherwise), so what is returned is what OpenDSS delivers.
+(a trust region shrinks otherwise), so what is returned is what OpenDSS delivers. A step the
+check rejects gets one second-order correction first (:func:`solve_hour` says why).
 """
 
 from __future__ import annotations
@@ -27,8 +28,16 @@ from v2gctl.optimal.sensitivity import SensitivityCache, solve_at
 #: Facets of the polygon that stands in for the apparent-power circle (inscribed for the
 #: limit, so the supply never has to scale a request down; circumscribed for the cost).
 POLYGON = 16
-#: Violation differences below this (pu) count as equal, so energy can be saved.
-VIOLATION_TOL = 2e-5
+#: Violations closer than this (pu) count as equal, so energy can be saved. A power flow
+#: warm-started from another point lands ~1e-7 pu away (the simulator's solve from the
+#: planner's) and HiGHS meets each row to 1e-7: a finer difference is noise. With 1e-9 here
+#: (before) the SLP paid kWh for such noise and took them back, and crawled (see
+#: :func:`solve_hour`). Twice the noise: at 1e-6 a maximised hour lost its sixth decimal.
+EQUAL_TOL = 2e-7
+#: The cost LP's room above the least linearised violation: half the accept test's, so that
+#: a step may trade what the test counts as equal for energy, with half left for the model's
+#: error (with 1e-9 it paid kWh for violations the test then counted as equal, and zigzagged).
+LP_SLACK = 0.5 * EQUAL_TOL
 #: Weight of |Q| in the cost when vars cost no battery energy (makes the optimum unique).
 FREE_Q_WEIGHT = 1e-3
 _ANGLES = np.linspace(0.0, 2.0 * np.pi, POLYGON, endpoint=False)
@@ -103,6 +112,21 @@ def solve_hour(
     ``sensitivities`` keeps the Jacobians measured (pass one per engine to reuse them
     between calls; a fresh one by default, which still reuses a Jacobian after a rejected
     step).
+
+    An iterate is accepted when it is lexicographically better: a violation lower by more
+    than :data:`EQUAL_TOL`, or one within :data:`EQUAL_TOL` of the best seen at less cost.
+    The cost LP puts its step on the linearised boundary (the mean at the target, a node at
+    its cap), and the mean is concave in the injections: OpenDSS then finds the step a hair
+    outside (1e-7 pu for a step of a few kW), the check rejected it, the trust region shrank,
+    and the SLP crawled along the boundary in steps of a few kW until the iteration cap
+    (most iterations of a five-hub no-EV day). So a rejected step is corrected once before
+    the region shrinks: the same LP on the model shifted by the observed error
+    ``v(x_new) - v_lin(x_new)`` (exact at ``x_new``), whose answer lands inside.
+    The correction only adds candidates, each checked by the same test on a full solve, so
+    every accepted iterate is still better than the last (and the violation never rises
+    more than EQUAL_TOL above the best seen): the answer is never worse than the start. It
+    need not end where the old, capped crawl ended (the problem is not convex), so tests
+    hold it to a 500-iteration run of itself.
     """
     lo, hi = limits.box()
     x = np.zeros(2 * limits.n) if x0 is None else np.clip(x0, lo, hi)
@@ -119,34 +143,53 @@ def solve_hour(
     with HourLP(limits) as lp:
         f_best = f
         radius = float(np.max(hi - lo))
+
+        def better(v_new: np.ndarray | None, x_new: np.ndarray) -> bool:
+            if v_new is None:
+                return False
+            f_new, c_new = violation(v_new, target, v_cap), limits.cost(x_new)
+            return f_new < f - EQUAL_TOL or (f_new <= f_best + EQUAL_TOL and c_new < c - 1e-6)
+
         it = 0
         for it in range(1, max_iterations + 1):  # noqa: B007 - reported
             misses = cache.misses
             jac = cache.jacobian(engine, x, v, lo, hi)
             solves += len(x) * (cache.misses - misses)
             step_lo, step_hi = np.maximum(lo, x - radius), np.minimum(hi, x + radius)
-            x_new = lp.step(jac, v, x, target, v_cap, step_lo, step_hi)
+            x_new = lp.step(jac, v, x, target, v_cap, step_lo, step_hi, LP_SLACK, f_best)
             step = 0.0 if x_new is None else float(np.max(np.abs(x_new - x)))
             if x_new is None or step < min_step:
                 break
             solves += 1
-            try:
-                v_new = solve_at(engine, x_new)
-            except SolveError:
-                v_new = None
-            if v_new is not None:
-                f_new, c_new = violation(v_new, target, v_cap), limits.cost(x_new)
-                better = f_new < f - 1e-9 or (f_new <= f + 1e-9 and c_new < c - 1e-6)
-                if better and f_new <= f_best + VIOLATION_TOL:
-                    x, v, f, c = x_new, v_new, f_new, c_new
-                    f_best = min(f_best, f)
-                    radius = max(radius, 2.0 * step)
-                    continue
+            v_new = _solve_or_none(engine, x_new)
+            if v_new is not None and not better(v_new, x_new):
+                shifted = v_new - jac @ (x_new - x)  # v + e: the model through v(x_new)
+                x_soc = lp.step(jac, shifted, x, target, v_cap, step_lo, step_hi, LP_SLACK, f_best)
+                if x_soc is not None and np.any(x_soc != x_new):
+                    solves += 1
+                    v_soc = _solve_or_none(engine, x_soc)
+                    if better(v_soc, x_soc):
+                        x_new, v_new = x_soc, v_soc
+                        step = float(np.max(np.abs(x_new - x)))
+            if better(v_new, x_new):
+                x, v = x_new, v_new
+                f, c = violation(v, target, v_cap), limits.cost(x)
+                f_best = min(f_best, f)
+                radius = max(radius, 2.0 * step)
+                continue
             radius = 0.3 * step
             if radius < min_step:
                 break
     solve_at(engine, x)
     return HourSolution(x, v, mean(v), f, c, it, solves)
+
+
+def _solve_or_none(engine: FeederEngine, x: np.ndarray) -> np.ndarray | None:
+    """The voltages at ``x``, or ``None`` where the power flow has no solution."""
+    try:
+        return solve_at(engine, x)
+    except SolveError:
+        return None
 
 
 def _polygon_rows(limits: HourLimits, n_cols: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -346,8 +389,14 @@ class HourLP:
         v_cap: np.ndarray,
         lo: np.ndarray,
         hi: np.ndarray,
+        slack: float = 1e-9,
+        equal_to: float | None = None,
     ) -> np.ndarray | None:
-        """Both lexicographic stages on the linear model ``v + jac (y - x)`` within [lo, hi]."""
+        """Both lexicographic stages on the linear model ``v + jac (y - x)`` within [lo, hi]:
+        the least violation, then the cheapest point within ``slack`` of it. With
+        ``equal_to`` (the best violation so far), a least violation that does not beat it by
+        twice the accept test's tolerance counts as that one, so stage 2 does not pay energy
+        for a difference the test counts as equal."""
         h, m = self.highs, self.m
         # Only nodes that could reach their cap inside the box may need a row; of those,
         # the ones that needed one before start in the model, the rest enter when violated.
@@ -363,8 +412,10 @@ class HourLP:
         sol = self._stage(first=True)
         if sol is None:
             return None
-        # Stage 2: the cheapest point whose violation is within a hair of stage 1's optimum.
+        # Stage 2: the cheapest point whose violation is within ``slack`` of stage 1's optimum.
         f1 = float(sol[m] + sol[m + 1 + self.n :].sum())
-        h.changeRowsBounds(1, np.array([self.cap_row], np.int32), free[0], np.array([f1 + 1e-9]))
+        if equal_to is not None and f1 > equal_to - 2.0 * EQUAL_TOL:
+            f1 = max(f1, equal_to)
+        h.changeRowsBounds(1, np.array([self.cap_row], np.int32), free[0], np.array([f1 + slack]))
         sol2 = self._stage(first=False)
         return np.clip((sol if sol2 is None else sol2)[:m], lo, hi)

@@ -43,8 +43,9 @@ def test_jacobian_matches_a_direct_difference(engine):
     lam=st.floats(0.6, 3.0),
     p=st.floats(50.0, 600.0),
     s_share=st.floats(0.0, 1.0),
+    converge=st.booleans(),
 )
-def test_hour_optimum_is_feasible_and_no_worse_than_idle(engine, lam, p, s_share):
+def test_hour_optimum_is_feasible_and_no_worse_than_idle(engine, lam, p, s_share, converge):
     engine.set_load_multiplier(lam)
     v_idle = solve_at(engine, np.zeros(4))
     cap = np.maximum(1.05, v_idle)
@@ -52,7 +53,7 @@ def test_hour_optimum_is_feasible_and_no_worse_than_idle(engine, lam, p, s_share
     lim = HourLimits(
         np.zeros(2), np.full(2, p), np.full(2, 400.0), s_cap=s_cap, eta=0.96, apparent=True
     )
-    sol = solve_hour(engine, lim, 0.9503, cap)
+    sol = solve_hour(engine, lim, 0.9503, cap, converge=converge)
     n = 2
     assert (sol.x[:n] >= -1e-9).all() and (sol.x[:n] <= p + 1e-9).all()
     assert (np.abs(sol.x[n:]) <= 400.0 + 1e-9).all()
@@ -172,6 +173,23 @@ def test_the_losing_plan_stops_short_and_the_oracle_keeps_the_same_plan(fresh_pl
     assert score["charged"] <= score["full"] and score["charged"] <= score["short"]
     assert score["short"][0] == score["full"][0]  # the hours are the greedy's, kept
     assert short.simulations < full.simulations
+
+
+def test_hours_a_fleet_couples_keep_the_capped_slp(monkeypatch):
+    """The planner solves an EV day's hours by the capped SLP rule (``converge=False``: the
+    converged least-energy hour made the greedy day plan worse) and a day without a fleet
+    to convergence."""
+    from v2gctl.optimal import plan as plan_module
+
+    seen = []
+    real = plan_module.solve_hour
+    monkeypatch.setattr(
+        plan_module, "solve_hour", lambda *a, **k: seen.append(k["converge"]) or real(*a, **k)
+    )
+    for ev in (True, False):
+        seen.clear()
+        DaySimulator(Scenario(profile="mild", ev_constraints=ev)).make_controller("oracle").reset()
+        assert seen and set(seen) == {not ev}
 
 
 def test_planners_share_an_engine_per_scenario_only_inside_a_comparison():

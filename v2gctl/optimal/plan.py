@@ -49,6 +49,7 @@ from v2gctl.engine import FeederEngine
 from v2gctl.errors import SolveError
 from v2gctl.optimal.sensitivity import SensitivityCache, solve_at
 from v2gctl.optimal.slp import (
+    CAPPED_TOL,
     EQUAL_TOL,
     POLYGON,
     HourLimits,
@@ -271,6 +272,8 @@ class DayPlanner:
         self.sensitivities = SensitivityCache() if sensitivities is None else sensitivities
         self.simulations = 0
         self._rival: DayPlan | None = None  # see plan()
+        #: Whether hours are solved to convergence (hours a fleet does not couple; plan()).
+        self._converge = True
 
     def restart(
         self, profile: DayProfile, make_supply: Callable[[], HubSupply], first_hour: int
@@ -306,7 +309,7 @@ class DayPlanner:
         lam = float(self.profile.load_multiplier[hour])
         warm = self._warm.get(hour)
         warm_key = None if warm is None else warm.tobytes()
-        key = (hour, lam, target, self.v_max, _limits_key(limits), warm_key)
+        key = (hour, lam, target, self.v_max, _limits_key(limits), warm_key, self._converge)
         x = self._solved.get(key)
         if x is None:
             x = self._solve(hour, limits, target, warm)
@@ -323,14 +326,18 @@ class DayPlanner:
         self.engine.set_load_multiplier(float(self.profile.load_multiplier[hour]))
         x0 = None if warm is None else _inside(limits, warm)
         cap = np.maximum(self.v_max, v_idle)
-        cache = self.sensitivities
-        sol = solve_hour(self.engine, limits, target, cap, x0, sensitivities=cache)
+        cache, converge = self.sensitivities, self._converge
+        sol = solve_hour(
+            self.engine, limits, target, cap, x0, sensitivities=cache, converge=converge
+        )
         # A warm start that ends worse than the idle hubs is trapped: solve from idle too.
         # (Re-solving every warm answer short of its target from idle, as before, found the
         # same violation to ~1e-8 pu, OpenDSS's own noise, at ~5 ms each.)
-        idle = violation(v_idle, target, cap) + EQUAL_TOL
+        idle = violation(v_idle, target, cap) + (EQUAL_TOL if self._converge else CAPPED_TOL)
         if x0 is not None and sol.violation > max(idle, 1e-6) and x0.any():
-            cold = solve_hour(self.engine, limits, target, cap, None, sensitivities=cache)
+            cold = solve_hour(
+                self.engine, limits, target, cap, None, sensitivities=cache, converge=converge
+            )
             if (cold.violation, cold.cost) < (sol.violation, sol.cost):
                 sol = cold
         return sol.x
@@ -457,6 +464,8 @@ class DayPlanner:
         the losing plan's own level is left short).
         """
         coupled = self.make_supply().view() is not None
+        # Coupled hours keep the SLP's capped rule (``solve_hour(converge=False)`` says why).
+        self._converge = not coupled
         self._rival = rival
         plan = self._plan_coupled() if coupled else self._plan_independent()
         plan.simulations = self.simulations

@@ -38,6 +38,9 @@ EQUAL_TOL = 2e-7
 #: a step may trade what the test counts as equal for energy, with half left for the model's
 #: error (with 1e-9 it paid kWh for violations the test then counted as equal, and zigzagged).
 LP_SLACK = 0.5 * EQUAL_TOL
+#: The capped rule's tolerance (``converge=False``): a step may raise the violation this far
+#: above the best seen, and the SLP stops at its iteration cap (see :func:`solve_hour`).
+CAPPED_TOL = 2e-5
 #: Weight of |Q| in the cost when vars cost no battery energy (makes the optimum unique).
 FREE_Q_WEIGHT = 1e-3
 _ANGLES = np.linspace(0.0, 2.0 * np.pi, POLYGON, endpoint=False)
@@ -106,6 +109,7 @@ def solve_hour(
     max_iterations: int = 25,
     min_step: float = 0.05,
     sensitivities: SensitivityCache | None = None,
+    converge: bool = True,
 ) -> HourSolution:
     """The hour's optimum from ``x0`` (default idle); the engine is left at the answer.
 
@@ -127,6 +131,13 @@ def solve_hour(
     more than EQUAL_TOL above the best seen): the answer is never worse than the start. It
     need not end where the old, capped crawl ended (the problem is not convex), so tests
     hold it to a 500-iteration run of itself.
+
+    ``converge=False`` keeps the capped rule (no correction, a 1e-9 pu accept test within
+    :data:`CAPPED_TOL` of the best seen): the planner's choice for hours a fleet couples.
+    There the least-energy hour is myopic: the converged hour draws the most effective hub
+    first and leaves it short in a later hour, and the greedy day plan did worse (five hubs
+    aggressive EV, seed 0: Min 0.8164 -> 0.8149; 60 fleet-aware days: oracle +1 violation
+    hour on 4, ``mpc`` on 7).
     """
     lo, hi = limits.box()
     x = np.zeros(2 * limits.n) if x0 is None else np.clip(x0, lo, hi)
@@ -148,7 +159,12 @@ def solve_hour(
             if v_new is None:
                 return False
             f_new, c_new = violation(v_new, target, v_cap), limits.cost(x_new)
+            if not converge:
+                lower = f_new < f - 1e-9 or (f_new <= f + 1e-9 and c_new < c - 1e-6)
+                return lower and f_new <= f_best + CAPPED_TOL
             return f_new < f - EQUAL_TOL or (f_new <= f_best + EQUAL_TOL and c_new < c - 1e-6)
+
+        slack = LP_SLACK if converge else 1e-9  # the capped rule: stage 1's optimum
 
         it = 0
         for it in range(1, max_iterations + 1):  # noqa: B007 - reported
@@ -156,15 +172,16 @@ def solve_hour(
             jac = cache.jacobian(engine, x, v, lo, hi)
             solves += len(x) * (cache.misses - misses)
             step_lo, step_hi = np.maximum(lo, x - radius), np.minimum(hi, x + radius)
-            x_new = lp.step(jac, v, x, target, v_cap, step_lo, step_hi, LP_SLACK, f_best)
+            best = f_best if converge else None
+            x_new = lp.step(jac, v, x, target, v_cap, step_lo, step_hi, slack, best)
             step = 0.0 if x_new is None else float(np.max(np.abs(x_new - x)))
             if x_new is None or step < min_step:
                 break
             solves += 1
             v_new = _solve_or_none(engine, x_new)
-            if v_new is not None and not better(v_new, x_new):
+            if converge and v_new is not None and not better(v_new, x_new):
                 shifted = v_new - jac @ (x_new - x)  # v + e: the model through v(x_new)
-                x_soc = lp.step(jac, shifted, x, target, v_cap, step_lo, step_hi, LP_SLACK, f_best)
+                x_soc = lp.step(jac, shifted, x, target, v_cap, step_lo, step_hi, slack, best)
                 if x_soc is not None and np.any(x_soc != x_new):
                     solves += 1
                     v_soc = _solve_or_none(engine, x_soc)

@@ -42,6 +42,8 @@ LP_SLACK = 0.5 * EQUAL_TOL
 FREE_Q_WEIGHT = 1e-3
 _ANGLES = np.linspace(0.0, 2.0 * np.pi, POLYGON, endpoint=False)
 INF = highspy.kHighsInf
+_MINUS_INF, _PLUS_INF = np.array([-INF]), np.array([INF])
+_NO_INDEX, _NO_VALUE = np.zeros(0, np.int32), np.zeros(0)
 
 
 @dataclass(frozen=True)
@@ -280,6 +282,10 @@ class HourLP:
         self.excess: dict[int, int] = {}  # node -> its o column
         #: Nodes whose cap row some iterate needed (they start in the next iterates' model).
         self.watched: set[int] = set()
+        #: Which stage's costs the model holds (None: none yet); see :meth:`_costs`.
+        self._costs_of: bool | None = None
+        self._setpoint_cols = np.arange(m, dtype=np.int32)
+        self._cap_index = np.array([self.cap_row], np.int32)
         self.highs = h
 
     def __enter__(self) -> HourLP:
@@ -290,24 +296,32 @@ class HourLP:
         _IDLE_SOLVERS.append(self.highs)
         del self.highs
 
-    def _excess_columns(self, near: np.ndarray) -> np.ndarray:
+    def _excess_columns(self, near: list[int]) -> list[int]:
         h = self.highs
-        for i in near.tolist():
+        for i in near:
             if i not in self.excess:
                 col = self.m + 1 + self.n + len(self.excess)
-                h.addCol(0.0, 0.0, INF, 0, np.zeros(0, np.int32), np.zeros(0))
+                # The cost stage 1 gives every o (stage 2 none): set at once, not per run.
+                h.addCol(1.0 if self._costs_of else 0.0, 0.0, INF, 0, _NO_INDEX, _NO_VALUE)
                 h.changeCoeff(self.cap_row, col, 1.0)
                 self.excess[i] = col
-        return np.array([self.excess[i] for i in near.tolist()], dtype=int)
+        return [self.excess[i] for i in near]
 
-    def _linearisation(self, lin: np.ndarray, rhs: np.ndarray, *, replace: bool) -> None:
-        """Add linearisation rows (``replace``: instead of the last iterate's)."""
+    def _linearisation(
+        self, dense: np.ndarray, index: np.ndarray, rhs: np.ndarray, *, replace: bool
+    ) -> None:
+        """Add linearisation rows (``replace``: instead of the last iterate's): row ``r``
+        has ``dense[r]`` in columns ``index[r]`` (ascending; its zeros are left out)."""
         h = self.highs
-        old = [k for k, kind in enumerate(self.rows) if kind == -2]
-        if replace and old:
+        if replace and -2 in self.rows:
+            old = [k for k, kind in enumerate(self.rows) if kind == -2]
             h.deleteRows(len(old), np.array(old, dtype=np.int32))
             self.rows = [kind for kind in self.rows if kind != -2]
-        h.addRows(len(rhs), np.full(len(rhs), -INF), rhs, *_csr(lin))
+        kept = dense != 0.0
+        starts = np.zeros(len(rhs), dtype=np.int32)
+        np.cumsum(kept.sum(axis=1)[:-1], out=starts[1:])
+        values = dense[kept]
+        h.addRows(len(rhs), np.full(len(rhs), -INF), rhs, len(values), starts, index[kept], values)
         self.rows += [-2] * len(rhs)
 
     def _cap_rows(self, nodes: np.ndarray, *, replace: bool, mean_row: bool = False) -> None:
@@ -315,19 +329,24 @@ class HourLP:
         with ``mean_row``, ``target - mean(y) <= s`` first)."""
         jac, v, x, target, v_cap = self._model
         m = self.m
-        cols = self._excess_columns(nodes)
-        n_cols = m + 1 + self.n + len(self.excess)
+        node_list = nodes.tolist()
+        cols = self._excess_columns(node_list)
         first = 1 if mean_row else 0
-        lin = np.zeros((first + len(nodes), n_cols))
-        lin[first:, :m] = jac[nodes]
-        lin[np.arange(first, first + len(nodes)), cols] = -1.0
-        rhs = v_cap[nodes] - v[nodes] + jac[nodes] @ x
+        # Each row: its m setpoint coefficients, then its one -1 (the mean's s, a node's o).
+        dense = np.empty((first + len(node_list), m + 1))
+        index = np.empty(dense.shape, dtype=np.int32)
+        index[:, :m] = self._setpoint_cols
+        jac_nodes = jac[nodes]
+        dense[first:, :m] = jac_nodes
+        dense[:, m] = -1.0
+        index[first:, m] = cols
+        rhs = v_cap[nodes] - v[nodes] + jac_nodes @ x
         if mean_row:
             grad = jac.mean(axis=0)
-            lin[0, :m], lin[0, m] = -grad, -1.0
+            dense[0, :m], index[0, m] = -grad, m
             rhs = np.concatenate([[v.mean() - target - grad @ x], rhs])
-        self._linearisation(lin, rhs, replace=replace)
-        self.watched.update(nodes.tolist())
+        self._linearisation(dense, index, rhs, replace=replace)
+        self.watched.update(node_list)
         self.in_block[nodes] = True
         pending = self.near[~self.in_block[self.near]]
         #: The near nodes without a row yet, with their model's terms (for each check).
@@ -359,16 +378,9 @@ class HourLP:
     def _stage(self, first: bool) -> np.ndarray | None:
         """Stage 1 (minimise ``s + sum(o)``) or 2 (minimise ``sum(c)``): the optimum over
         every row (the left-out rows it violates added until it violates none)."""
-        h, m, n = self.highs, self.m, self.n
+        h = self.highs
+        self._costs(first)
         while True:
-            n_cols = m + 1 + n + len(self.excess)
-            cost = np.zeros(n_cols)
-            if first:
-                cost[m] = 1.0
-                cost[m + 1 + n :] = 1.0
-            else:
-                cost[m + 1 : m + 1 + n] = 1.0
-            h.changeColsCost(n_cols, np.arange(n_cols, dtype=np.int32), cost)
             # Cold: after rows are deleted and added, HiGHS's hot start reported a stale
             # point optimal (tests/test_oracle_solver.py found one at 1.5e-5 pu above the
             # optimum); the model itself is still built once and updated.
@@ -379,6 +391,23 @@ class HourLP:
             sol = np.array(h.getSolution().col_value)
             if not self._add_broken(sol):
                 return sol
+
+    def _costs(self, first: bool) -> None:
+        """Give the model stage 1's costs (``s + sum(o)``) or stage 2's (``sum(c)``), where it
+        holds the other's (an ``o`` added later gets its stage's cost as it is added)."""
+        if self._costs_of is first:
+            return
+        m, n = self.m, self.n
+        n_cols = m + 1 + n + len(self.excess)
+        cost = np.zeros(n_cols)
+        if first:
+            cost[m] = 1.0
+            cost[m + 1 + n :] = 1.0
+        else:
+            cost[m + 1 : m + 1 + n] = 1.0
+        h = self.highs
+        h.changeColsCost(n_cols, np.arange(n_cols, dtype=np.int32), cost)
+        self._costs_of = first
 
     def step(
         self,
@@ -406,9 +435,8 @@ class HourLP:
         self.in_block = np.zeros(len(v), dtype=bool)
         watched = np.array([i for i in self.near.tolist() if i in self.watched], dtype=int)
         self._cap_rows(watched, replace=True, mean_row=True)
-        h.changeColsBounds(m, np.arange(m, dtype=np.int32), lo, hi)
-        free = np.array([-INF]), np.array([INF])
-        h.changeRowsBounds(1, np.array([self.cap_row], np.int32), *free)
+        h.changeColsBounds(m, self._setpoint_cols, lo, hi)
+        h.changeRowsBounds(1, self._cap_index, _MINUS_INF, _PLUS_INF)
         sol = self._stage(first=True)
         if sol is None:
             return None
@@ -416,6 +444,6 @@ class HourLP:
         f1 = float(sol[m] + sol[m + 1 + self.n :].sum())
         if equal_to is not None and f1 > equal_to - 2.0 * EQUAL_TOL:
             f1 = max(f1, equal_to)
-        h.changeRowsBounds(1, np.array([self.cap_row], np.int32), free[0], np.array([f1 + slack]))
+        h.changeRowsBounds(1, self._cap_index, _MINUS_INF, np.array([f1 + slack]))
         sol2 = self._stage(first=False)
         return np.clip((sol if sol2 is None else sol2)[:m], lo, hi)

@@ -11,7 +11,8 @@ from hypothesis import strategies as st
 from scipy.optimize import linprog
 
 from v2gctl.engine import FeederEngine, HubModel
-from v2gctl.optimal.sensitivity import SensitivityCache, jacobian, solve_at
+from v2gctl.optimal import sensitivity
+from v2gctl.optimal.sensitivity import SecantJacobian, SensitivityCache, jacobian, solve_at
 from v2gctl.optimal.slp import EQUAL_TOL, POLYGON, HourLimits, HourLP, solve_hour
 
 
@@ -182,3 +183,53 @@ def test_hour_slp_converges_before_its_cap(five_hubs, lam, ev):
     assert sol.violation <= ref.violation + EQUAL_TOL
     assert sol.violation <= 3 * EQUAL_TOL  # each of these hours can reach the target
     assert sol.cost <= ref.cost * 1.001 + 1e-3
+
+
+def test_carried_jacobian_reproduces_its_step_and_predicts_the_next(five_hubs):
+    """Broyden's update of a measured Jacobian along an accepted step reproduces that step's
+    OpenDSS change exactly and predicts the next step within 5 % of its change (largest
+    node): nearer the measured Jacobian there than the one it was carried from."""
+    five_hubs.set_load_multiplier(2.8)
+    lo, hi = _five_hub_limits(False).box()
+    x0 = np.array([100.0, 50.0, 80.0, 0.0, 120.0, 40.0, 0.0, 60.0, 20.0, 30.0])
+    v0 = solve_at(five_hubs, x0)
+    secant = SecantJacobian(SensitivityCache())
+    j0 = secant.at(five_hubs, x0, v0, lo, hi).copy()
+    x1 = x0 + np.array([60.0, 40.0, 50.0, 30.0, 40.0, 30.0, 20.0, 30.0, 10.0, 20.0])
+    v1 = solve_at(five_hubs, x1)
+    secant.moved(x1 - x0, v1 - v0, violation=0.05)  # a climbing hour
+    j1 = secant.at(five_hubs, x1, v1, lo, hi)
+    assert not secant.measured and secant.carried == 1
+    assert j1 @ (x1 - x0) == pytest.approx(v1 - v0, abs=1e-12)
+    dx = np.array([40.0, 30.0, 20.0, 40.0, 30.0, 10.0, 30.0, 20.0, 30.0, 10.0])
+    dv = solve_at(five_hubs, x1 + dx) - v1
+    assert np.max(np.abs(j1 @ dx - dv)) <= 0.05 * np.max(np.abs(dv))
+    measured = jacobian(five_hubs, x1, v1, lo, hi)
+    assert np.abs(j1 - measured).max() < np.abs(j0 - measured).max()
+    # On the target (violation below SECANT_VIOLATION) the next point measures its own.
+    secant.moved(dx, dv, violation=0.0)
+    assert secant.jac is None
+    misses = secant.cache.misses
+    secant.at(five_hubs, x1 + dx, v1 + dv, lo, hi)
+    assert secant.measured and secant.cache.misses == misses + 1
+    assert not secant.remeasure()  # a stop on it stands
+
+
+def test_carried_jacobians_reach_the_measured_answer(five_hubs, monkeypatch):
+    """The planner's maximised-mean hours (target 2 pu: never reached, the hour climbs all
+    the way) on carried Jacobians end where measuring at every point ends (violation within
+    EQUAL_TOL, cost within 0.1 %). (Not always in fewer solves: from idle here they take
+    306 against 254; in the day planner, from its points, 1815 -> 1647 a day.)"""
+    limits = _five_hub_limits(False)
+    solves = {}
+    for carry in (True, False):
+        if not carry:
+            monkeypatch.setattr(sensitivity, "SECANT_VIOLATION", np.inf)  # never carried
+        for lam in (1.35, 1.8, 2.1):
+            five_hubs.set_load_multiplier(lam)
+            cap = np.maximum(1.05, solve_at(five_hubs, np.zeros(10)))
+            solves[carry, lam] = solve_hour(five_hubs, limits, 2.0, cap)
+    for lam in (1.35, 1.8, 2.1):
+        sol, ref = solves[True, lam], solves[False, lam]
+        assert sol.violation <= ref.violation + EQUAL_TOL
+        assert sol.cost <= ref.cost * 1.001 + 1e-3

@@ -84,12 +84,12 @@ class SensitivityCache:
     ) -> np.ndarray:
         """:func:`jacobian`, measured once per (λ, ``x``, box). The engine is left anywhere
         (at the last probe, or untouched on a hit): the caller's next solve moves it."""
-        key = (engine.load_multiplier, x.tobytes(), lower.tobytes(), upper.tobytes())
-        jac = self._store.get(key)
-        if jac is not None and jac.shape[0] == len(v):
+        jac = self.known(engine, x, v, lower, upper)
+        if jac is not None:
             self.hits += 1
             return jac
         self.misses += 1
+        key = (engine.load_multiplier, x.tobytes(), lower.tobytes(), upper.tobytes())
         jac = jacobian(engine, x, v, lower, upper, restore=False)
         if self._bytes + jac.nbytes > self.max_bytes:
             self._store.clear()
@@ -97,3 +97,91 @@ class SensitivityCache:
         self._store[key] = jac
         self._bytes += jac.nbytes
         return jac
+
+    def known(
+        self,
+        engine: FeederEngine,
+        x: np.ndarray,
+        v: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+    ) -> np.ndarray | None:
+        """The Jacobian measured before at (λ, ``x``, box), or ``None`` (nothing measured)."""
+        key = (engine.load_multiplier, x.tobytes(), lower.tobytes(), upper.tobytes())
+        jac = self._store.get(key)
+        return jac if jac is not None and jac.shape[0] == len(v) else None
+
+
+#: A carried Jacobian serves the next point while its prediction of the step that got there
+#: erred by at most this share of the predicted change (largest node, pu). Looser (0.3, 1.0)
+#: saved few more measurements and cost more LP steps (five hubs, aggressive, no EV).
+SECANT_TOLERANCE = 0.1
+#: ... and while the point's violation exceeds this (pu): the hour still climbs towards its
+#: target or cannot reach it. On the target the cost LP trades hubs along a curved boundary,
+#: and hours that crawl there to the SLP's iteration cap ended elsewhere on carried
+#: Jacobians (five hubs, mild, no EV: +2.1 % kWh); there every point measures its own.
+SECANT_VIOLATION = 1e-4
+
+
+class SecantJacobian:
+    """One hour solve's Jacobian along its iterates: measured where it must be, carried to the
+    next point by Broyden's rank-1 update where the last step showed it still predicts well.
+
+    Each accepted step is a full OpenDSS solve the SLP makes anyway: ``dv = v(x + dx) - v(x)``
+    is real, and Broyden's update ``J + (dv - J dx) dx^T / (dx^T dx)`` is the least change of
+    ``J`` that reproduces it (a secant along the step, unchanged across it). A measured
+    Jacobian costs one solve per hub and quantity (most of an oracle day's solves); a carried
+    one costs nothing. The SLP still checks every iterate on a full solve, and
+    :meth:`remeasure` lets it stop or shrink its trust region only on a measured Jacobian, so
+    the answer meets the same test as with a measured Jacobian at every point.
+    """
+
+    def __init__(self, cache: SensitivityCache, tolerance: float = SECANT_TOLERANCE) -> None:
+        self.cache, self.tolerance = cache, tolerance
+        self.jac: np.ndarray | None = None
+        self.measured = False
+        self.carried = 0  # points served by an update instead of a measurement
+
+    def at(
+        self,
+        engine: FeederEngine,
+        x: np.ndarray,
+        v: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+    ) -> np.ndarray:
+        """The Jacobian at ``x``: the carried one, or one measured (through the cache)."""
+        if not self.measured:  # one measured here before (a replay) beats a carried one
+            known = self.cache.known(engine, x, v, lower, upper)
+            if known is not None:
+                self.cache.hits += 1
+                self.jac, self.measured = known, True
+            elif self.jac is None:
+                self.jac, self.measured = self.cache.jacobian(engine, x, v, lower, upper), True
+        assert self.jac is not None
+        return self.jac
+
+    def moved(self, dx: np.ndarray, dv: np.ndarray, violation: float) -> None:
+        """The SLP accepted the step ``dx``, whose full solve changed the voltages by ``dv``,
+        to a point of ``violation``: carry the Jacobian there if it predicted ``dv`` well and
+        the hour still climbs (:data:`SECANT_VIOLATION`), else drop it."""
+        jac = self.jac
+        assert jac is not None, "moved() before at()"
+        self.measured = False
+        predicted = jac @ dx
+        error = dv - predicted
+        if violation > SECANT_VIOLATION and np.max(np.abs(error)) <= self.tolerance * np.max(
+            np.abs(predicted)
+        ):
+            self.jac = jac + np.outer(error, dx / (dx @ dx))
+            self.carried += 1
+        else:
+            self.jac = None
+
+    def remeasure(self) -> bool:
+        """Before the SLP stops or shrinks on this Jacobian: True (and it is dropped, so the
+        next :meth:`at` measures) when it was carried, False when it was measured here."""
+        if self.measured:
+            return False
+        self.jac = None
+        return True

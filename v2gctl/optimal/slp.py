@@ -23,7 +23,7 @@ import numpy as np
 
 from v2gctl.engine import FeederEngine
 from v2gctl.errors import SolveError
-from v2gctl.optimal.sensitivity import SensitivityCache, solve_at
+from v2gctl.optimal.sensitivity import SecantJacobian, SensitivityCache, solve_at
 
 #: Facets of the polygon that stands in for the apparent-power circle (inscribed for the
 #: limit, so the supply never has to scale a request down; circumscribed for the cost).
@@ -142,6 +142,7 @@ def solve_hour(
     if f == 0.0 and not x.any():
         return HourSolution(x, v, mean(v), f, c, 0, solves)
     cache = SensitivityCache() if sensitivities is None else sensitivities
+    secant = SecantJacobian(cache)
     with HourLP(limits) as lp:
         f_best = f
         radius = float(np.max(hi - lo))
@@ -155,12 +156,14 @@ def solve_hour(
         it = 0
         for it in range(1, max_iterations + 1):  # noqa: B007 - reported
             misses = cache.misses
-            jac = cache.jacobian(engine, x, v, lo, hi)
+            jac = secant.at(engine, x, v, lo, hi)
             solves += len(x) * (cache.misses - misses)
             step_lo, step_hi = np.maximum(lo, x - radius), np.minimum(hi, x + radius)
             x_new = lp.step(jac, v, x, target, v_cap, step_lo, step_hi, LP_SLACK, f_best)
             step = 0.0 if x_new is None else float(np.max(np.abs(x_new - x)))
             if x_new is None or step < min_step:
+                if secant.remeasure():
+                    continue  # a stop stands only on a measured Jacobian
                 break
             solves += 1
             v_new = _solve_or_none(engine, x_new)
@@ -174,11 +177,15 @@ def solve_hour(
                         x_new, v_new = x_soc, v_soc
                         step = float(np.max(np.abs(x_new - x)))
             if better(v_new, x_new):
+                x_old, v_old = x, v
                 x, v = x_new, v_new
                 f, c = violation(v, target, v_cap), limits.cost(x)
+                secant.moved(x - x_old, v - v_old, f)
                 f_best = min(f_best, f)
                 radius = max(radius, 2.0 * step)
                 continue
+            if secant.remeasure():
+                continue  # rejected on a carried Jacobian: measure here before shrinking
             radius = 0.3 * step
             if radius < min_step:
                 break

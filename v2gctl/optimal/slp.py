@@ -325,10 +325,15 @@ class HourLP:
             h.deleteRows(len(old), np.array(old, dtype=np.int32))
             self.rows = [kind for kind in self.rows if kind != -2]
         kept = dense != 0.0
-        starts = np.zeros(len(rhs), dtype=np.int32)
-        np.cumsum(kept.sum(axis=1)[:-1], out=starts[1:])
-        values = dense[kept]
-        h.addRows(len(rhs), np.full(len(rhs), -INF), rhs, len(values), starts, index[kept], values)
+        if kept.all():  # the usual case: every node feels every hub
+            width = dense.shape[1]
+            starts = np.arange(0, dense.size, width, dtype=np.int32)
+            values, columns = dense.ravel(), index.ravel()
+        else:
+            starts = np.zeros(len(rhs), dtype=np.int32)
+            np.cumsum(np.count_nonzero(kept, axis=1)[:-1], out=starts[1:])
+            values, columns = dense[kept], index[kept]
+        h.addRows(len(rhs), np.full(len(rhs), -INF), rhs, len(values), starts, columns, values)
         self.rows += [-2] * len(rhs)
 
     def _cap_rows(self, nodes: np.ndarray, *, replace: bool, mean_row: bool = False) -> None:
@@ -349,9 +354,9 @@ class HourLP:
         index[first:, m] = cols
         rhs = v_cap[nodes] - v[nodes] + jac_nodes @ x
         if mean_row:
-            grad = jac.mean(axis=0)
+            grad = jac.sum(axis=0) / len(jac)  # jac.mean(axis=0) to the bit, cheaper
             dense[0, :m], index[0, m] = -grad, m
-            rhs = np.concatenate([[v.mean() - target - grad @ x], rhs])
+            rhs = np.concatenate([[mean(v) - target - grad @ x], rhs])
         self._linearisation(dense, index, rhs, replace=replace)
         self.watched.update(node_list)
         self.in_block[nodes] = True

@@ -197,7 +197,7 @@ def test_carried_jacobian_reproduces_its_step_and_predicts_the_next(five_hubs):
     j0 = secant.at(five_hubs, x0, v0, lo, hi).copy()
     x1 = x0 + np.array([60.0, 40.0, 50.0, 30.0, 40.0, 30.0, 20.0, 30.0, 10.0, 20.0])
     v1 = solve_at(five_hubs, x1)
-    secant.moved(x1 - x0, v1 - v0, violation=0.05)  # a climbing hour
+    secant.moved(x1 - x0, v1 - v0, violation=0.5)  # far from its target
     j1 = secant.at(five_hubs, x1, v1, lo, hi)
     assert not secant.measured and secant.carried == 1
     assert j1 @ (x1 - x0) == pytest.approx(v1 - v0, abs=1e-12)

@@ -116,11 +116,13 @@ class SensitivityCache:
 #: erred by at most this share of the predicted change (largest node, pu). Looser (0.3, 1.0)
 #: saved few more measurements and cost more LP steps (five hubs, aggressive, no EV).
 SECANT_TOLERANCE = 0.1
-#: ... and while the point's violation exceeds this (pu): the hour still climbs towards its
-#: target or cannot reach it. On the target the cost LP trades hubs along a curved boundary,
-#: and hours that crawl there to the SLP's iteration cap ended elsewhere on carried
-#: Jacobians (five hubs, mild, no EV: +2.1 % kWh); there every point measures its own.
-SECANT_VIOLATION = 1e-4
+#: ... and while the point's violation exceeds this (pu): the hour is still far from its
+#: target (the planner's maximised-mean hours, hours that cannot reach it). Near the target
+#: the cost LP trades hubs along a curved boundary, and the hours that crawl there to the
+#: SLP's iteration cap end elsewhere when the path to the target changes: with 1e-4 here
+#: five hubs, mild, no EV moved (mpc 958.13 -> 959.19 kWh, oracle (hours) 958.12 -> 950.89);
+#: with 1e-2 those rows are what measuring everywhere gives, to the cent.
+SECANT_VIOLATION = 1e-2
 
 
 class SecantJacobian:

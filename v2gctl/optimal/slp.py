@@ -201,10 +201,9 @@ def _solve_or_none(engine: FeederEngine, x: np.ndarray) -> np.ndarray | None:
         return None
 
 
-def _polygon_rows(limits: HourLimits, n_cols: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The rows that depend on the limits only (dense, ``A r <= b``): the inscribed
-    apparent-power polygon and the cost epigraph ``a P + b Q <= c`` of each hub; and each
-    row's group (one polygon or one epigraph)."""
+def _polygon_rows(limits: HourLimits, n_cols: int) -> tuple[np.ndarray, np.ndarray]:
+    """The rows that depend on the limits only (dense, ``A r <= b``): per hub, the inscribed
+    apparent-power polygon, then the cost epigraph ``a P + b Q <= c``."""
     n, m = limits.n, 2 * limits.n
     cos, sin = np.cos(_ANGLES), np.sin(_ANGLES)
     if limits.apparent:
@@ -212,18 +211,20 @@ def _polygon_rows(limits: HourLimits, n_cols: int) -> tuple[np.ndarray, np.ndarr
     else:
         e, w = 1.0 / limits.eta, FREE_Q_WEIGHT
         pairs = np.array([(e, w), (e, -w), (-e, w), (-e, -w)])
-    blocks, rhs = [], []
-    for h in range(n):
-        if limits.s_cap is not None:
-            r = np.zeros((POLYGON, n_cols))
-            r[:, h], r[:, n + h] = cos, sin
-            blocks.append(r)
-            rhs.append(np.full(POLYGON, limits.s_cap[h] * np.cos(np.pi / POLYGON)))
-        r = np.zeros((len(pairs), n_cols))
-        r[:, h], r[:, n + h], r[:, m + 1 + h] = pairs[:, 0], pairs[:, 1], -1.0
-        blocks.append(r)
-        rhs.append(np.zeros(len(pairs)))
-    return np.vstack(blocks), np.concatenate(rhs)
+    hubs, k = np.arange(n), len(pairs)
+    polygon = 0 if limits.s_cap is None else POLYGON
+    per_hub = polygon + k
+    a, b = np.zeros((n * per_hub, n_cols)), np.zeros(n * per_hub)
+    if polygon:
+        rows = (hubs[:, None] * per_hub + np.arange(POLYGON)).ravel()
+        hub = np.repeat(hubs, POLYGON)
+        a[rows, hub], a[rows, n + hub] = np.tile(cos, n), np.tile(sin, n)
+        b[rows] = np.repeat(limits.s_cap * np.cos(np.pi / POLYGON), POLYGON)
+    rows = (hubs[:, None] * per_hub + polygon + np.arange(k)).ravel()
+    hub = np.repeat(hubs, k)
+    a[rows, hub], a[rows, n + hub] = np.tile(pairs[:, 0], n), np.tile(pairs[:, 1], n)
+    a[rows, m + 1 + hub] = -1.0
+    return a, b
 
 
 def _csr(a: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
@@ -291,6 +292,7 @@ class HourLP:
         self.watched: set[int] = set()
         #: Which stage's costs the model holds (None: none yet); see :meth:`_costs`.
         self._costs_of: bool | None = None
+        self._column_of: np.ndarray | None = None
         self._setpoint_cols = np.arange(m, dtype=np.int32)
         self._cap_index = np.array([self.cap_row], np.int32)
         self.highs = h
@@ -303,16 +305,21 @@ class HourLP:
         _IDLE_SOLVERS.append(self.highs)
         del self.highs
 
-    def _excess_columns(self, near: list[int]) -> list[int]:
-        h = self.highs
-        for i in near:
-            if i not in self.excess:
+    def _excess_columns(self, nodes: np.ndarray) -> np.ndarray:
+        """The ``o`` columns of ``nodes``, added for the nodes that have none yet."""
+        cols = self._column_of[nodes]
+        new = nodes[cols < 0]
+        if len(new):
+            h = self.highs
+            for i in new.tolist():
                 col = self.m + 1 + self.n + len(self.excess)
                 # The cost stage 1 gives every o (stage 2 none): set at once, not per run.
                 h.addCol(1.0 if self._costs_of else 0.0, 0.0, INF, 0, _NO_INDEX, _NO_VALUE)
                 h.changeCoeff(self.cap_row, col, 1.0)
                 self.excess[i] = col
-        return [self.excess[i] for i in near]
+                self._column_of[i] = col
+            cols = self._column_of[nodes]
+        return cols
 
     def _linearisation(
         self, dense: np.ndarray, index: np.ndarray, rhs: np.ndarray, *, replace: bool
@@ -341,11 +348,10 @@ class HourLP:
         with ``mean_row``, ``target - mean(y) <= s`` first)."""
         jac, v, x, target, v_cap = self._model
         m = self.m
-        node_list = nodes.tolist()
-        cols = self._excess_columns(node_list)
+        cols = self._excess_columns(nodes)
         first = 1 if mean_row else 0
         # Each row: its m setpoint coefficients, then its one -1 (the mean's s, a node's o).
-        dense = np.empty((first + len(node_list), m + 1))
+        dense = np.empty((first + len(nodes), m + 1))
         index = np.empty(dense.shape, dtype=np.int32)
         index[:, :m] = self._setpoint_cols
         jac_nodes = jac[nodes]
@@ -358,7 +364,7 @@ class HourLP:
             dense[0, :m], index[0, m] = -grad, m
             rhs = np.concatenate([[mean(v) - target - grad @ x], rhs])
         self._linearisation(dense, index, rhs, replace=replace)
-        self.watched.update(node_list)
+        self.watched.update(nodes.tolist())
         self.in_block[nodes] = True
         pending = self.near[~self.in_block[self.near]]
         #: The near nodes without a row yet, with their model's terms (for each check).
@@ -444,6 +450,8 @@ class HourLP:
         reach = v + np.abs(jac) @ np.maximum(hi - x, x - lo)
         self.near = np.flatnonzero(reach > v_cap)
         self._model = (jac, v, x, target, v_cap)
+        if self._column_of is None:  # each node's o column (-1: none yet)
+            self._column_of = np.full(len(v), -1, dtype=np.int32)
         self.in_block = np.zeros(len(v), dtype=bool)
         watched = np.array([i for i in self.near.tolist() if i in self.watched], dtype=int)
         self._cap_rows(watched, replace=True, mean_row=True)

@@ -233,3 +233,21 @@ def test_carried_jacobians_reach_the_measured_answer(five_hubs, monkeypatch):
         sol, ref = solves[True, lam], solves[False, lam]
         assert sol.violation <= ref.violation + EQUAL_TOL
         assert sol.cost <= ref.cost * 1.001 + 1e-3
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), scale=st.floats(1e-3, 1e3))
+def test_broyden_update_is_the_least_change_that_fits_the_step(seed, scale):
+    """The carried Jacobian reproduces the step's voltage change and is unchanged on every
+    direction orthogonal to the step (Broyden's least-change secant update)."""
+    rng = np.random.default_rng(seed)
+    jac = rng.normal(size=(12, 6)) * 1e-4
+    dx, dv = rng.normal(size=6) * scale, rng.normal(size=12) * 1e-4 * scale
+    secant = SecantJacobian(SensitivityCache(), tolerance=np.inf)
+    secant.jac = jac.copy()
+    secant.moved(dx, dv, violation=1.0)
+    assert secant.carried == 1 and not secant.measured
+    assert secant.jac @ dx == pytest.approx(dv, rel=1e-9, abs=1e-12 * scale)
+    w = rng.normal(size=6)
+    w -= (w @ dx) / (dx @ dx) * dx  # orthogonal to the step
+    assert secant.jac @ w == pytest.approx(jac @ w, rel=1e-9, abs=1e-15)

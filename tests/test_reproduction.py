@@ -27,3 +27,11 @@ def test_record_holds_every_paper_row_and_the_calibration(tmp_path: Path) -> Non
     assert reproduction.main(["--output", str(out), "--controllers", "none,droop", "--check"]) == 0
     out.write_text(text + "edited\n", encoding="utf-8")
     assert reproduction.main(["--output", str(out), "--controllers", "none,droop", "--check"]) == 1
+
+
+@pytest.mark.slow
+def test_the_published_record_is_what_this_checkout_computes(monkeypatch) -> None:
+    # docs/reproduction.md also quotes docs/droop.md and the shipped READMEs: a change to any
+    # of them, or to a row, must come with the record regenerated.
+    monkeypatch.chdir(Path(__file__).resolve().parents[1])
+    assert reproduction.main(["--check"]) == 0

@@ -228,3 +228,22 @@ def test_compare_warns_once_per_distinct_collapse(tmp_path):
     warnings = [line for line in result.stderr.splitlines() if "warning" in line]
     assert len(warnings) == 1, warnings
     assert warnings[0].startswith("v2gctl: warning: 4 runs (") and "hour(s) 5 (λ 20" in warnings[0]
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["compare", "--controllers", "none", "--profile", "~0"],
+        ["simulate", "--controller", "none", "--feeder", "~nosuchuser0/master.dss"],
+        ["simulate", "--controller", "none", "--output", "~nosuchuser0/out"],
+    ],
+)
+def test_a_tilde_that_names_no_user_is_a_one_line_error(args):
+    from click.testing import CliRunner
+
+    from v2gctl.cli import main
+
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code == 2, (result.output, result.exception)
+    assert "names no user's home folder" in result.output
+    assert "Traceback" not in result.output

@@ -17,6 +17,7 @@ from typing import Any
 import pandas as pd
 
 from v2gctl.errors import ConfigError
+from v2gctl.resources import user_path
 
 DEFAULT_ROOT = Path("v2gctl-runs")
 
@@ -85,7 +86,7 @@ def prepare_output_dir(requested: str | Path | None, default: Path, *, force: bo
     if requested is None:
         _make_folders(default)
         return default
-    path = Path(requested).expanduser()
+    path = user_path(requested)
     if path.exists() and not path.is_dir():
         raise ConfigError(f"output {path} exists and is not a folder")
     if path.is_dir() and any(path.iterdir()) and not force:
@@ -134,7 +135,7 @@ def staged_output(
     file with its pid; a dead run's lock and leftovers are cleared). On failure nothing is
     left behind: not the staging folder, nor parent folders this call created.
     """
-    path = default if requested is None else Path(requested).expanduser()
+    path = default if requested is None else user_path(requested)
     _check_target(path, named=requested is not None, force=force)
     created = _make_folders(path.parent)
     try:

@@ -23,6 +23,17 @@ _FEEDER_MASTERS = {
 SHIPPED_FEEDERS = tuple(_FEEDER_MASTERS)
 
 
+def user_path(text: str | Path) -> Path:
+    """A path the user typed, ``~`` and ``~user`` expanded; a ``~name`` that names no user is
+    a one-line ConfigError (``Path.expanduser`` raises a bare RuntimeError there)."""
+    try:
+        return Path(text).expanduser()
+    except RuntimeError:
+        raise ConfigError(
+            f"path {str(text)!r}: {str(text).split('/')[0]!r} names no user's home folder"
+        ) from None
+
+
 def shipped_dir(kind: str) -> Path:
     """Folder of one kind of shipped data: ``feeders``, ``profiles``, ``fleets`` or ``policies``."""
     root = resources.files("v2gctl._shipped") / kind
@@ -42,7 +53,7 @@ def resolve_feeder(name_or_path: str | Path | None) -> Path:
     key = str(name_or_path)
     if key.lower() in _FEEDER_MASTERS:
         return (shipped_dir("feeders") / _FEEDER_MASTERS[key.lower()]).resolve()
-    path = Path(key).expanduser()
+    path = user_path(key)
     if not path.is_file():
         valid = ", ".join(sorted(_FEEDER_MASTERS))
         raise ConfigError(
@@ -57,7 +68,7 @@ def resolve_data_file(kind: str, name_or_path: str | Path, suffix: str) -> Path:
     shipped = shipped_dir(kind) / f"{key}{suffix}"
     if "/" not in key and shipped.is_file():
         return shipped.resolve()
-    path = Path(key).expanduser()
+    path = user_path(key)
     if path.is_file():
         return path.resolve()
     valid = ", ".join(shipped_names(kind, suffix)) or "none shipped"

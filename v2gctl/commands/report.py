@@ -35,9 +35,10 @@ def report(
 
     from v2gctl.outputs import prepare_output_dir
     from v2gctl.report import build_report, load_runs
+    from v2gctl.resources import user_path
 
     folder = None
-    if output and Path(output).expanduser().resolve() != Path(run_dir).expanduser().resolve():
+    if output and user_path(output).resolve() != user_path(run_dir).resolve():
         load_runs(Path(run_dir))  # a folder that is not a run is refused before --output exists
         folder = prepare_output_dir(output, Path(run_dir), force=force)
     result = build_report(

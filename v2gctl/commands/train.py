@@ -160,18 +160,18 @@ def train(
     """Train SAC (phase 1) and write a run folder with the deployable policy."""
     import shlex
     import shutil
-    from pathlib import Path
 
     from v2gctl.errors import ConfigError
     from v2gctl.hubs import parse_hub_spec
     from v2gctl.outputs import DEFAULT_ROOT, prepare_output_dir, slug
+    from v2gctl.resources import user_path
     from v2gctl.rl.training import TrainConfig, TrainingInterrupted, load_run_config
     from v2gctl.rl.training import train as run_training
 
     if resume:
         if output is None:
             raise ConfigError("--resume needs --output RUN_FOLDER (the run to continue)")
-        run = Path(output).expanduser()
+        run = user_path(output)
         config = load_run_config(run)
         if kw["steps"] > config.steps:
             config = TrainConfig.from_dict({**config.as_dict(), "steps": kw["steps"]})
@@ -194,7 +194,7 @@ def train(
             resume=resume,
             progress=progress,
             argv=_typed_arguments(ctx),
-            demo_cache=Path(demo_cache).expanduser(),
+            demo_cache=user_path(demo_cache),
         )
     except TrainingInterrupted as stop:
         if debug:

@@ -18,6 +18,7 @@ import numpy as np
 from v2gctl.controllers.base import Controller, ControllerContext, Observation
 from v2gctl.controllers.base import raise_unknown_options as _reject
 from v2gctl.errors import ConfigError
+from v2gctl.resources import user_path
 
 
 def find_shipped_policy(feeder: str, hubs: tuple[str, ...], episode: str = "random") -> Path:
@@ -97,7 +98,7 @@ class SACController(Controller):
         elif choice in SHIPPED_KINDS:
             path = find_shipped_policy(context.feeder, context.hub_buses, SHIPPED_KINDS[choice])
         else:
-            path = Path(choice).expanduser()
+            path = user_path(choice)
         self.policy = load_policy(path)
         check_compatible(
             self.policy.metadata,

@@ -24,6 +24,7 @@ import numpy as np
 
 from v2gctl.errors import ConfigError
 from v2gctl.outputs import write_json
+from v2gctl.resources import user_path
 from v2gctl.rl.actor import NumpyActor, read_weights
 from v2gctl.rl.observations import OBSERVATION_BOUNDS, get_observation
 
@@ -77,8 +78,8 @@ def copy_policy(source: str | Path, dest: str | Path) -> Path:
     """Copy a policy (``.pt``, ``.safetensors`` + ``.json``) to ``dest`` (a stem), e.g. into
     ``policies/``; a ``.safetensors`` copy is made from the ``.pt`` where the source has none."""
     meta = read_metadata(source)
-    dest = Path(dest).expanduser()
-    src = Path(source).expanduser()
+    dest = user_path(dest)
+    src = user_path(source)
     from v2gctl.outputs import atomic_write_bytes
     from v2gctl.rl.actor import read_weights, write_weights
 
@@ -97,7 +98,7 @@ def _weights_file(path: Path) -> Path:
 
 def read_metadata(path: str | Path) -> dict[str, Any]:
     """The metadata of a policy given as its ``.json`` or ``.pt`` path."""
-    meta_path = Path(path).expanduser().with_suffix(".json")
+    meta_path = user_path(path).with_suffix(".json")
     if not meta_path.is_file():
         raise ConfigError(f"policy metadata {meta_path} does not exist")
     try:
@@ -266,7 +267,7 @@ def load_policy(path: str | Path) -> LoadedPolicy:
     metadata, in numpy: neither torch nor stable-baselines3 is imported for a policy with its
     ``.safetensors`` weights."""
     meta = read_metadata(path)
-    weights = _weights_file(Path(path).expanduser())
+    weights = _weights_file(user_path(path))
     shared = is_shared(meta)  # its network sees one hub's row, acts for one hub
     actor = NumpyActor(
         read_weights(weights),

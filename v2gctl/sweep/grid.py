@@ -37,6 +37,7 @@ from typing import Any
 from v2gctl.config_files import read_toml
 from v2gctl.errors import ConfigError
 from v2gctl.hubs import DEFAULT_P_MAX_KW, DEFAULT_Q_MAX_KVAR
+from v2gctl.resources import user_path
 
 #: The grid's axes, in the order of the ``[grid]`` table and of ``--help``.
 AXES = ("profiles", "hubs", "controllers", "ev_constraints", "seeds", "load_scale", "fleet_size")
@@ -360,7 +361,7 @@ def _options_table(where: str, table: object) -> dict[str, dict[str, str]]:
 # -- building a grid ----------------------------------------------------------------------------
 def load_grid(path: str | Path) -> SweepGrid:
     """Read and validate a TOML grid; relative data paths are taken from the file's folder."""
-    path = Path(path).expanduser()
+    path = user_path(path)
     return parse_grid(read_toml(path, "grid"), source=f"grid {path}", base=path.parent)
 
 

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from v2gctl.errors import ConfigError
+from v2gctl.resources import user_path
 
 SWEEP_FILE = "sweep.json"
 TASKS_FILE = "tasks.jsonl"
@@ -81,7 +82,7 @@ def open_sweep_folder(
     hold this grid's tasks only); any other folder must be new or empty."""
     from v2gctl.outputs import prepare_output_dir
 
-    path = default if requested is None else Path(requested).expanduser()
+    path = default if requested is None else user_path(requested)
     if (path / TASKS_FILE).is_file() or (path / SWEEP_FILE).is_file():
         if task_ids is not None and not force:
             _check_same_grid(path, set(task_ids))

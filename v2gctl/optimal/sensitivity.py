@@ -85,18 +85,7 @@ class SensitivityCache:
         """:func:`jacobian`, measured once per (λ, ``x``, box). The engine is left anywhere
         (at the last probe, or untouched on a hit): the caller's next solve moves it."""
         jac = self.known(engine, x, v, lower, upper)
-        if jac is not None:
-            self.hits += 1
-            return jac
-        self.misses += 1
-        key = (engine.load_multiplier, x.tobytes(), lower.tobytes(), upper.tobytes())
-        jac = jacobian(engine, x, v, lower, upper, restore=False)
-        if self._bytes + jac.nbytes > self.max_bytes:
-            self._store.clear()
-            self._bytes = 0
-        self._store[key] = jac
-        self._bytes += jac.nbytes
-        return jac
+        return self.measure(engine, x, v, lower, upper) if jac is None else jac
 
     def known(
         self,
@@ -106,10 +95,36 @@ class SensitivityCache:
         lower: np.ndarray,
         upper: np.ndarray,
     ) -> np.ndarray | None:
-        """The Jacobian measured before at (λ, ``x``, box), or ``None`` (nothing measured)."""
-        key = (engine.load_multiplier, x.tobytes(), lower.tobytes(), upper.tobytes())
-        jac = self._store.get(key)
-        return jac if jac is not None and jac.shape[0] == len(v) else None
+        """The Jacobian measured before at (λ, ``x``, box) (a hit), or ``None``."""
+        jac = self._store.get(_key(engine, x, lower, upper))
+        if jac is None or jac.shape[0] != len(v):
+            return None
+        self.hits += 1
+        return jac
+
+    def measure(
+        self,
+        engine: FeederEngine,
+        x: np.ndarray,
+        v: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+    ) -> np.ndarray:
+        """Measure the Jacobian at (λ, ``x``, box) and keep it (a miss: the caller found
+        it not :meth:`known`)."""
+        self.misses += 1
+        key = _key(engine, x, lower, upper)
+        jac = jacobian(engine, x, v, lower, upper, restore=False)
+        if self._bytes + jac.nbytes > self.max_bytes:
+            self._store.clear()
+            self._bytes = 0
+        self._store[key] = jac
+        self._bytes += jac.nbytes
+        return jac
+
+
+def _key(engine: FeederEngine, x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> tuple:
+    return (engine.load_multiplier, x.tobytes(), lower.tobytes(), upper.tobytes())
 
 
 #: A carried Jacobian serves the next point while its prediction of the step that got there
@@ -160,10 +175,9 @@ class SecantJacobian:
         if not self.measured:  # one measured here before (a replay) beats a carried one
             known = self.cache.known(engine, x, v, lower, upper)
             if known is not None:
-                self.cache.hits += 1
                 self.jac, self.measured = known, True
             elif self.jac is None:
-                self.jac, self.measured = self.cache.jacobian(engine, x, v, lower, upper), True
+                self.jac, self.measured = self.cache.measure(engine, x, v, lower, upper), True
         assert self.jac is not None
         return self.jac
 

@@ -66,14 +66,8 @@ def columns_to_csv(columns: Mapping[str, np.ndarray], float_format: str = "%.10g
         return None
     if any(len(a) != len(arrays[0]) for a in arrays):
         return None  # pandas refuses it: let it say so
-    formats, values = [], []
-    for array in arrays:
-        converted = _array_column(array, float_format)
-        if converted is None:
-            return None
-        formats.append(converted[0])
-        values.append(converted[1])
-    return _joined(list(columns), formats, values)
+    converted = _array_columns(arrays, float_format)
+    return None if converted is None else _joined(list(columns), *converted)
 
 
 def matrix_to_csv(
@@ -86,18 +80,29 @@ def matrix_to_csv(
     names = list(names)
     if len(names) != matrix.shape[1] or len(set(names)) != len(names):
         return None
-    if not np.isnan(matrix).any():
+    if not np.isnan(matrix).any():  # every column plain float: one tolist for them all
         formats, values = [float_format] * len(names), matrix.T.tolist()
     else:
-        formats, values = [], []
-        for column in matrix.T:
-            converted = _array_column(column, float_format)
-            if converted is None:
-                return None
-            formats.append(converted[0])
-            values.append(converted[1])
+        converted = _array_columns(list(matrix.T), float_format)
+        if converted is None:
+            return None
+        formats, values = converted
     index = list(range(matrix.shape[0]))
     return _joined([index_name, *names], ["%d", *formats], [index, *values])
+
+
+def _array_columns(
+    arrays: Sequence[np.ndarray], float_format: str
+) -> tuple[list[str], list[list[Any]]] | None:
+    """Each array's :func:`_array_column` (formats, values), or ``None`` if one needs pandas."""
+    formats, values = [], []
+    for array in arrays:
+        converted = _array_column(array, float_format)
+        if converted is None:
+            return None
+        formats.append(converted[0])
+        values.append(converted[1])
+    return formats, values
 
 
 def _joined(names: list[Any], formats: list[str], values: list[list[Any]]) -> str | None:

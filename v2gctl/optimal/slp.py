@@ -306,7 +306,7 @@ class HourLP:
         self._left_out_rows()
         #: Per model row: -1 the cap, -2 a linearisation row, k >= 0 fixed row k.
         self.rows: list[int] = [-1]
-        self.excess: dict[int, int] = {}  # node -> its o column
+        self.n_excess = 0  # o columns so far (each node's is in _column_of)
         #: Nodes whose cap row some iterate needed (they start in the next iterates' model).
         self.watched: set[int] = set()
         #: Which stage's costs the model holds (None: none yet); see :meth:`_costs`.
@@ -331,12 +331,12 @@ class HourLP:
         if len(new):
             h = self.highs
             for i in new.tolist():
-                col = self.m + 1 + self.n + len(self.excess)
+                col = self.m + 1 + self.n + self.n_excess
                 # The cost stage 1 gives every o (stage 2 none): set at once, not per run.
                 h.addCol(1.0 if self._costs_of else 0.0, 0.0, INF, 0, _NO_INDEX, _NO_VALUE)
                 h.changeCoeff(self.cap_row, col, 1.0)
-                self.excess[i] = col
                 self._column_of[i] = col
+                self.n_excess += 1
             cols = self._column_of[nodes]
         return cols
 
@@ -435,7 +435,7 @@ class HourLP:
         if self._costs_of is first:
             return
         m, n = self.m, self.n
-        n_cols = m + 1 + n + len(self.excess)
+        n_cols = m + 1 + n + self.n_excess
         cost = np.zeros(n_cols)
         if first:
             cost[m] = 1.0

@@ -10,7 +10,6 @@ fleet-aware rows over 20 seeds: those are read from docs/fleet-aware.md's genera
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import re
 import sys
@@ -242,10 +241,6 @@ def _sibling(name: str):
     return sys.modules[name]
 
 
-def _day_policy_table():
-    return _sibling("day_policy_table")
-
-
 def _seeds(hours: list[int]) -> str:
     return (
         f"{hours[0]} h on every seed" if len(set(hours)) == 1 else ", ".join(map(str, hours)) + " h"
@@ -255,7 +250,7 @@ def _seeds(hours: list[int]) -> str:
 def day_policy_one_hub() -> list[str]:
     """The one-hub day policy per seed against the paper-MDP policy and droop, and what it
     removes."""
-    table = _day_policy_table()
+    table = _sibling("day_policy_table")
     seeds, day = range(5), {"policy": "day"}
 
     def hours(profile, name, options=None, noise=0.0, hubs=ONE):
@@ -294,7 +289,7 @@ def day_policy_one_hub() -> list[str]:
 
 def day_policy_five_hubs() -> list[str]:
     """The five-hub day policy's mean hours against droop and the paper-MDP policy."""
-    table = _day_policy_table()
+    table = _sibling("day_policy_table")
     seeds, day = range(5), {"policy": "day"}
 
     def mean(profile, name, options, noise):
@@ -418,11 +413,7 @@ def bodies() -> dict[str, str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--check", action="store_true", help="exit 1 if README.md is stale")
-    args = parser.parse_args(argv)
-    doc_parts.check_markers(SCRIPT, README, PARTS)
-    return doc_parts.rewrite(SCRIPT, README, bodies(), check=args.check)
+    return doc_parts.generator_main(SCRIPT, README, bodies, __doc__.splitlines()[0], argv, PARTS)
 
 
 if __name__ == "__main__":

@@ -8,7 +8,6 @@ no day itself: every figure is a cell of docs/feeders.md.
 
 from __future__ import annotations
 
-import argparse
 import re
 import textwrap
 from pathlib import Path
@@ -118,12 +117,10 @@ def summary(rows: dict) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--check", action="store_true", help="exit 1 if the doc is stale")
-    args = parser.parse_args(argv)
-    doc_parts.check_markers(SCRIPT, DOC)
-    body = doc_parts.wrap(SCRIPT, summary(feeder_rows(FEEDERS.read_text(encoding="utf-8"))))
-    return doc_parts.rewrite(SCRIPT, DOC, {"": body}, check=args.check)
+    def render() -> str:
+        return doc_parts.wrap(SCRIPT, summary(feeder_rows(FEEDERS.read_text(encoding="utf-8"))))
+
+    return doc_parts.generator_main(SCRIPT, DOC, render, __doc__.splitlines()[0], argv)
 
 
 if __name__ == "__main__":

@@ -59,23 +59,31 @@ def check_markers(script: str, path: Path, parts: tuple[str, ...] = ("",)) -> No
 
 
 def generator_main(
-    script: str, doc: Path, render: Callable[[], str], description: str, argv=None
+    script: str,
+    doc: Path,
+    render: Callable[[], str | Mapping[str, str]],
+    description: str,
+    argv=None,
+    parts: tuple[str, ...] = ("",),
 ) -> int:
-    """One part: rewrite it with ``render()`` (the runs, markers included), print it
-    (``--print``), or exit 1 where the doc differs from it (``--check``)."""
+    """Rewrite the doc's ``parts`` with ``render()`` (the runs: one body with its markers,
+    or a body per part), print them (``--print``), or exit 1 where the doc differs from
+    them (``--check``)."""
     parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--output", type=Path, default=doc)
-    parser.add_argument("--print", action="store_true", help="print the part, write nothing")
+    parser.add_argument("--print", action="store_true", help="print the parts, write nothing")
     parser.add_argument(
-        "--check", action="store_true", help="exit 1 if the doc's part is not what a run gives"
+        "--check", action="store_true", help="exit 1 if the doc's parts are not what a run gives"
     )
     args = parser.parse_args(argv)
     if not args.print:
         if not args.output.is_file():
             parser.error(f"--output {args.output}: no such file (it must hold the markers)")
-        check_markers(script, args.output)
-    body = render()
+        check_markers(script, args.output, parts)
+    bodies = render()
+    if isinstance(bodies, str):
+        bodies = {"": bodies}
     if args.print:
-        print(body, end="")
+        print("".join(bodies.values()), end="")
         return 0
-    return rewrite(script, args.output, {"": body}, check=args.check)
+    return rewrite(script, args.output, bodies, check=args.check)

@@ -63,8 +63,18 @@ from v2gctl.supply import HubSupply
 #: An hour counts as fixed when its mean is at least the threshold plus this (pu), so that
 #: the simulator's own solve (warm-started differently, ~1e-7 pu apart) agrees.
 FIXED_SLACK = 1e-4
-#: Bisection steps of the water level.
+#: Replays the water level's search may make (each a day replay).
 LEVEL_STEPS = 10
+#: The water level's search stops once its bracket is this share of what ``level_steps``
+#: halvings would leave: a secant step on the failed replays' shortfall gets there in fewer
+#: replays than halving does to its own width.
+LEVEL_PRECISION = 1 / 8
+#: The slope of a first miss's gap the level search assumes (pu of the short hour's mean per
+#: pu of level): steeper than a fixed hour's measured ~6-9 on IEEE 34 EV days, so that the
+#: next try lands just below the miss and misses too.
+STEEP_GAP = -20.0
+#: A gap flatter than this (the same units) does not point at the level: halve instead.
+FLAT_GAP = -1.0
 #: How far above a water level the SLP aims (its tolerance is 2e-5 pu).
 LEVEL_MARGIN = 5e-5
 #: A target no hour reaches: the SLP then maximises the hourly mean (within the node caps).
@@ -109,6 +119,17 @@ class DayPlan:
         means = self.means[list(hours)]
         worst = -float(means.min()) if objective == "table" else 0.0
         return (int(np.sum(means < threshold)), worst, self.cost_kwh)
+
+
+@dataclass(frozen=True)
+class Shortfall:
+    """Why a replay was rejected: the hour, whether it was a fixed hour that fell out of the
+    band (``fixed``) or a lifted hour below the water level (``level``), and how far short it
+    ended (pu, negative)."""
+
+    hour: int
+    kind: str
+    gap: float
 
 
 def hour_limits(supply: HubSupply, p_max: np.ndarray, q_max: np.ndarray) -> HourLimits:
@@ -271,6 +292,8 @@ class DayPlanner:
         self._solved: dict[tuple, np.ndarray] = {} if solved is None else solved
         self.sensitivities = SensitivityCache() if sensitivities is None else sensitivities
         self.simulations = 0
+        #: Why the last rejected replay was rejected (see :meth:`simulate`).
+        self.shortfall: Shortfall | None = None
         self._rival: DayPlan | None = None  # see plan()
         #: Whether hours are solved to convergence (hours a fleet does not couple; plan()).
         self._converge = True
@@ -351,6 +374,7 @@ class DayPlanner:
         start: int = 0,
         required: Sequence[int] = (),
         at_least: tuple[Sequence[int], float] | None = None,
+        to_the_end: bool = False,
     ) -> DayPlan | None:
         """The day with ``targets`` (hour -> target mean; other hours idle).
 
@@ -383,6 +407,7 @@ class DayPlanner:
         coupled = supply.view() is not None
         need = set(required)
         active, n = self._active, len(self.p_max)
+        worst: Shortfall | None = None
         hour = start
         try:
             for hour in range(start, n_hours):
@@ -404,13 +429,23 @@ class DayPlanner:
                 plan.x[hour] = x
                 self.engine.set_load_multiplier(lam)
                 plan.means[hour] = mean(solve_at(self.engine, x))
-                if hour in need and plan.means[hour] < self.threshold + FIXED_SLACK:
-                    return None
-                if at_least is not None and hour in at_least[0] and plan.means[hour] < at_least[1]:
-                    return None
+                got = plan.means[hour]
+                short = None
+                if hour in need and got < self.threshold + FIXED_SLACK:
+                    short = Shortfall(hour, "fixed", got - self.threshold - FIXED_SLACK)
+                elif at_least is not None and hour in at_least[0] and got < at_least[1]:
+                    short = Shortfall(hour, "level", got - at_least[1])
+                if short is not None:
+                    if not to_the_end:
+                        self.shortfall = short
+                        return None
+                    worst = short if worst is None or short.gap < worst.gap else worst
                 supply.commit(dispatch, 1.0)
         except SolveError as exc:  # name the hour being planned (the oracle plans before hour 0)
             raise SolveError(f"planning hour {hour}: {exc}") from None
+        if worst is not None:
+            self.shortfall = worst
+            return None
         plan.cost_kwh = float(supply.summary().get("energy_discharged_kwh", 0.0))
         return plan
 
@@ -564,8 +599,8 @@ class DayPlanner:
     def _water_level(
         self, plan: DayPlan, fixed: list[int], rest: list[int], ceiling: float
     ) -> DayPlan:
-        """Raise a floor under the hours (``rest``, or every active hour when empty) by
-        bisection, as long as every fixed hour stays fixed."""
+        """Raise a floor under the hours (``rest``, or every active hour when empty) as long as
+        every fixed hour stays fixed: the highest level found by :class:`LevelSearch`."""
         lifted = rest or self.active
         lo, hi = min(plan.means[h] for h in lifted), min(ceiling, self.v_max)
         start = min(lifted)
@@ -576,10 +611,18 @@ class DayPlanner:
             floor = level + LEVEL_MARGIN
             targets = {h: (max(self.target, floor) if rest == [] else self.target) for h in fixed}
             targets.update({h: max(targets.get(h, floor), floor) for h in lifted})
+            self.shortfall = None
             got = self.simulate(
-                targets, base=plan, start=start, required=required, at_least=(lifted, level)
+                targets,
+                base=plan,
+                start=start,
+                required=required,
+                at_least=(lifted, level),
+                to_the_end=True,
             )
-            return got if got is not None and min(got.means[h] for h in lifted) >= level else None
+            if got is not None and min(got.means[h] for h in lifted) < level:
+                return None  # not reached, though no hour ended short of it on the way
+            return got
 
         best = plan
         need = self._rival_level(plan) if rest == [] else -np.inf
@@ -588,11 +631,90 @@ class DayPlanner:
             if got is None:
                 return best
             best, lo = got, need
-        for _ in range(self.level_steps):
-            level = 0.5 * (lo + hi)
+        halved = (hi - lo) * 0.5**self.level_steps  # the bracket bisection would leave
+        search = LevelSearch(lo, hi, halved * LEVEL_PRECISION)
+        for replay in range(2 * self.level_steps):
+            level = search.next_level()
+            if level is None or (replay >= self.level_steps and search.width <= halved):
+                break
+            if replay >= self.level_steps:  # the secant's tries are spent: halve
+                level = search.halving()
             got = reached(level)
             if got is not None:
-                best, lo = got, level
+                best = got
+                search.reached(level)
             else:
-                hi = level
+                search.missed(level, self.shortfall)
         return best
+
+
+class LevelSearch:
+    """The highest water level a day reaches, in ``[lo, hi]`` (``lo`` reached).
+
+    On an EV day the fleet's energy holds the level to a small lift above the lowest hour:
+    the first try is a sixteenth of the bracket up, each try that reaches its level twice as
+    far (at most halfway), until one misses. A replay that misses is planned to the end of
+    the day and says how far its worst hour fell short (:class:`Shortfall`), a gap that
+    closes as the level falls. After a first miss the next try assumes a steep gap
+    (:data:`STEEP_GAP`: just below the miss, so that it misses too); then it is the secant
+    root of the last two misses, aimed back towards the nearer miss so that it lands close
+    (a tenth of the way; more after a try that reached its level, as the gap steepens near
+    the root; just below the root once that is within a few ``tol``). Halving where the
+    line is flat (:data:`FLAT_GAP`) or its root lies outside the bracket; done once the
+    bracket is ``tol`` wide.
+    """
+
+    def __init__(self, lo: float, hi: float, tol: float) -> None:
+        self.lo, self.hi, self.tol = lo, hi, tol
+        self._step = (hi - lo) / 16
+        self._back = 0.1
+        self._misses: list[tuple[float, float]] = []
+        self._aimed = False
+
+    @property
+    def width(self) -> float:
+        return self.hi - self.lo
+
+    def next_level(self) -> float | None:
+        """The level to try next; ``None`` once the bracket is narrow enough."""
+        lo, hi, tol = self.lo, self.hi, self.tol
+        self._aimed = False
+        if hi - lo <= tol:
+            return None
+        if not self._misses:
+            return min(lo + self._step, 0.5 * (lo + hi))
+        root = self._root()
+        if root is None or not lo < root < hi:
+            return 0.5 * (lo + hi)
+        self._aimed = True
+        back = hi - root
+        level = root + self._back * back if back > 5 * tol else root - 0.5 * tol
+        return min(max(level, lo + 0.5 * tol), hi - 0.5 * tol)
+
+    def halving(self) -> float:
+        """The middle of the bracket (after the secant's tries)."""
+        return 0.5 * (self.lo + self.hi)
+
+    def reached(self, level: float) -> None:
+        self.lo = max(self.lo, level)
+        self._step *= 2
+        if self._aimed:
+            self._back = min(0.5, 2.5 * self._back)
+
+    def missed(self, level: float, why: Shortfall | None) -> None:
+        self.hi = min(self.hi, level)
+        if why is not None:
+            self._misses.append((level, why.gap))
+        if self._aimed:
+            self._back = max(0.1, 0.5 * self._back)
+
+    def _root(self) -> float | None:
+        """Where the gap closes: on :data:`STEEP_GAP` through a first miss, else on the line
+        through the last two misses; ``None`` where that line is flatter than
+        :data:`FLAT_GAP` (a starved hour's gap that the level hardly moves)."""
+        l2, g2 = self._misses[-1]
+        if len(self._misses) == 1:
+            return l2 - g2 / STEEP_GAP
+        l1, g1 = self._misses[-2]
+        slope = (g2 - g1) / (l2 - l1)
+        return l2 - g2 / slope if slope < FLAT_GAP else None

@@ -40,7 +40,7 @@ import copy
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -59,6 +59,8 @@ from v2gctl.optimal.slp import (
 )
 from v2gctl.profiles import DayProfile
 from v2gctl.supply import HubSupply
+
+T = TypeVar("T")
 
 #: An hour counts as fixed when its mean is at least the threshold plus this (pu), so that
 #: the simulator's own solve (warm-started differently, ~1e-7 pu apart) agrees.
@@ -606,23 +608,20 @@ class DayPlanner:
         start = min(lifted)
         required = [h for h in fixed if h >= start]
 
-        def reached(level: float) -> DayPlan | None:
-            """The day with its floor at ``level``, if every lifted hour reaches it."""
+        def reached(level: float, to_the_end: bool = False) -> DayPlan | None:
+            """The day with its floor at ``level``, if every lifted hour reaches it and every
+            fixed hour stays fixed (else ``None``, and :attr:`shortfall` says why)."""
             floor = level + LEVEL_MARGIN
             targets = {h: (max(self.target, floor) if rest == [] else self.target) for h in fixed}
             targets.update({h: max(targets.get(h, floor), floor) for h in lifted})
-            self.shortfall = None
-            got = self.simulate(
+            return self.simulate(
                 targets,
                 base=plan,
                 start=start,
                 required=required,
                 at_least=(lifted, level),
-                to_the_end=True,
+                to_the_end=to_the_end,
             )
-            if got is not None and min(got.means[h] for h in lifted) < level:
-                return None  # not reached, though no hour ended short of it on the way
-            return got
 
         best = plan
         need = self._rival_level(plan) if rest == [] else -np.inf
@@ -631,21 +630,11 @@ class DayPlanner:
             if got is None:
                 return best
             best, lo = got, need
-        halved = (hi - lo) * 0.5**self.level_steps  # the bracket bisection would leave
-        search = LevelSearch(lo, hi, halved * LEVEL_PRECISION)
-        for replay in range(2 * self.level_steps):
-            level = search.next_level()
-            if level is None or (replay >= self.level_steps and search.width <= halved):
-                break
-            if replay >= self.level_steps:  # the secant's tries are spent: halve
-                level = search.halving()
-            got = reached(level)
-            if got is not None:
-                best = got
-                search.reached(level)
-            else:
-                search.missed(level, self.shortfall)
-        return best
+
+        def attempt(level: float) -> tuple[DayPlan | None, Shortfall | None]:
+            return reached(level, to_the_end=True), self.shortfall
+
+        return LevelSearch(lo, hi, self.level_steps).run(attempt) or best
 
 
 class LevelSearch:
@@ -659,13 +648,18 @@ class LevelSearch:
     (:data:`STEEP_GAP`: just below the miss, so that it misses too); then it is the secant
     root of the last two misses, aimed back towards the nearer miss so that it lands close
     (a tenth of the way; more after a try that reached its level, as the gap steepens near
-    the root; just below the root once that is within a few ``tol``). Halving where the
+    the root); once that is within a few ``tol``, just below the root to reach it, then just
+    above the level reached, to close the bracket. Halving where the
     line is flat (:data:`FLAT_GAP`) or its root lies outside the bracket; done once the
     bracket is ``tol`` wide.
     """
 
-    def __init__(self, lo: float, hi: float, tol: float) -> None:
-        self.lo, self.hi, self.tol = lo, hi, tol
+    def __init__(self, lo: float, hi: float, steps: int) -> None:
+        self.lo, self.hi = lo, hi
+        #: The bracket ``steps`` halvings leave, and the search's own aim (a share of it).
+        self.halved = (hi - lo) * 0.5**steps
+        self.tol = self.halved * LEVEL_PRECISION
+        self.steps = steps
         self._step = (hi - lo) / 16
         self._back = 0.1
         self._misses: list[tuple[float, float]] = []
@@ -684,16 +678,39 @@ class LevelSearch:
         if not self._misses:
             return min(lo + self._step, 0.5 * (lo + hi))
         root = self._root()
-        if root is None or not lo < root < hi:
+        if root is None or not lo - tol < root < hi:
             return 0.5 * (lo + hi)
         self._aimed = True
         back = hi - root
-        level = root + self._back * back if back > 5 * tol else root - 0.5 * tol
+        if back > 5 * tol:
+            level = root + self._back * back
+        elif root - 0.5 * tol > lo:
+            level = root - 0.5 * tol  # reach it
+        else:
+            level = lo + 0.9 * tol  # reached: a miss just above closes the bracket
         return min(max(level, lo + 0.5 * tol), hi - 0.5 * tol)
 
-    def halving(self) -> float:
-        """The middle of the bracket (after the secant's tries)."""
-        return 0.5 * (self.lo + self.hi)
+    def run(self, attempt: Callable[[float], tuple[T | None, Shortfall | None]]) -> T | None:
+        """What ``attempt(level)`` gave at the highest level it reached (``None``: none).
+
+        ``attempt`` returns its result, or ``None`` and why. At most ``steps`` tries of the
+        secant; where they leave the bracket wider than ``steps`` halvings would, halving
+        goes on until it is not (at most ``steps`` more tries).
+        """
+        best = None
+        for replay in range(2 * self.steps):
+            level = self.next_level()
+            if level is None or (replay >= self.steps and self.width <= self.halved):
+                break
+            if replay >= self.steps:  # the secant's tries are spent: halve
+                level = 0.5 * (self.lo + self.hi)
+            got, why = attempt(level)
+            if got is not None:
+                best = got
+                self.reached(level)
+            else:
+                self.missed(level, why)
+        return best
 
     def reached(self, level: float) -> None:
         self.lo = max(self.lo, level)

@@ -648,8 +648,9 @@ class LevelSearch:
     (:data:`STEEP_GAP`: just below the miss, so that it misses too); then it is the secant
     root of the last two misses, aimed back towards the nearer miss so that it lands close
     (a tenth of the way; more after a try that reached its level, as the gap steepens near
-    the root); once that is within a few ``tol``, just below the root to reach it, then just
-    above the level reached, to close the bracket. Halving where the
+    the root); once that is within a few ``tol``, just below the root to reach it (done there
+    if the bracket is narrower than halving would leave it), else just above the level
+    reached, to close the bracket. Halving where the
     line is flat (:data:`FLAT_GAP`) or its root lies outside the bracket; done once the
     bracket is ``tol`` wide.
     """
@@ -663,7 +664,7 @@ class LevelSearch:
         self._step = (hi - lo) / 16
         self._back = 0.1
         self._misses: list[tuple[float, float]] = []
-        self._aimed = False
+        self._aimed = self._reaching = self._done = False
 
     @property
     def width(self) -> float:
@@ -672,8 +673,8 @@ class LevelSearch:
     def next_level(self) -> float | None:
         """The level to try next; ``None`` once the bracket is narrow enough."""
         lo, hi, tol = self.lo, self.hi, self.tol
-        self._aimed = False
-        if hi - lo <= tol:
+        self._aimed = self._reaching = False
+        if hi - lo <= tol or self._done:
             return None
         if not self._misses:
             return min(lo + self._step, 0.5 * (lo + hi))
@@ -686,6 +687,7 @@ class LevelSearch:
             level = root + self._back * back
         elif root - 0.5 * tol > lo:
             level = root - 0.5 * tol  # reach it
+            self._reaching = True
         else:
             level = lo + 0.9 * tol  # reached: a miss just above closes the bracket
         return min(max(level, lo + 0.5 * tol), hi - 0.5 * tol)
@@ -715,6 +717,9 @@ class LevelSearch:
     def reached(self, level: float) -> None:
         self.lo = max(self.lo, level)
         self._step *= 2
+        # Just below a root that two close misses agree on, and closer than halving gets:
+        # the miss that would close the bracket to ``tol`` is not worth its replay.
+        self._done = self._reaching and self.width <= self.halved
         if self._aimed:
             self._back = min(0.5, 2.5 * self._back)
 

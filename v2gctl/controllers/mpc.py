@@ -40,7 +40,7 @@ from v2gctl.errors import ConfigError
 
 #: Objectives of ``objective=`` (``hour_kwh=K`` prices hours instead).
 OBJECTIVES = ("hours",)
-#: Water-level bisection steps per plan (the oracle's 10 resolve the level to 1e-4 pu; the
+#: Water-level replays per plan (the oracle's 10 resolve the level to 1e-4 pu or better; the
 #: level only ranks days by their Min, and a plan is made every hour).
 LEVEL_STEPS = 6
 #: The largest price of a violation hour accepted, kWh.

@@ -18,7 +18,8 @@ allocation and SOC model the simulator uses:
    fixed hours only if the whole day, replayed from that hour on, still fixes every hour in
    the set (spending energy early can starve a later hour);
 2. water level: a common floor ``L`` under every active hour (``hours``: under the unfixed
-   hours only) is raised by bisection as long as every fixed hour stays fixed.
+   hours only) is raised as long as every fixed hour stays fixed (:class:`LevelSearch`:
+   secant steps on how far the replays that miss a level fall short, else halving).
 
 Charging (``charge=True``, EV days): in an active hour that is in the band without the hubs
 and needs no lift, the plan charges the plugged-in EVs as hard as the hour allows while its
@@ -30,7 +31,7 @@ kWh, and nothing is spent lifting hours that stay violated.
 ``first_hour`` plans the rest of a day (a receding-horizon controller's view): the supply
 factory then gives the state at that hour and earlier hours are left alone.
 
-Greedy and bisection are heuristics on a problem with integer hours: the plan is an upper
+Greedy and the level search are heuristics on a problem with integer hours: the plan is an upper
 reference that no controller in this package beats, not a proven global optimum.
 """
 
@@ -193,7 +194,7 @@ def sharing_planning() -> Iterator[None]:
     ``mpc`` solves), instead of compiling an engine and solving them again per controller;
     ``compare`` opens one around its rows. Outside, each controller plans on its own engine.
 
-    Scoped, not process-wide: a plan's bisection decisions turn on ~1e-7 pu, which another
+    Scoped, not process-wide: a plan's level-search decisions turn on ~1e-7 pu, which another
     history of solves on the engine moves (sharing across the paper's scenarios moved the
     five-hub aggressive EV oracle's Min by 2e-4), so a row must not depend on what else ran
     in the process: a sweep's tasks, or another scenario's rows.
@@ -247,7 +248,7 @@ class DayPlanner:
         first_hour: the first hour the plan may act in (earlier hours stay idle).
         first_hour_only: only the first hour's setpoints will be used (a receding-horizon
             controller): work that cannot change them is skipped.
-        level_steps: bisection steps of the water level.
+        level_steps: the water level's replays (as many halvings' precision or better).
         protect_fixed: lift unfixed hours only once no fixed hour lies ahead (a plan on a
             forecast cannot count on the energy its fixed hours were planned to leave).
         sensitivities: the Jacobians measured on ``engine`` (share one between planners on

@@ -632,6 +632,13 @@ class DayPlanner:
                 return best
             best, lo = got, need
 
+        # The unfixed hours start from idle, not from the greedy trial that failed to fix
+        # them (it left them at their most): the level is a small lift above idle, reached
+        # from there in fewer SLP steps (five hubs aggressive EV, the first replay's 17 hour
+        # solves 0.27 -> 0.11 s).
+        for h in set(lifted).difference(fixed):
+            self._warm.pop(h, None)
+
         def attempt(level: float) -> tuple[DayPlan | None, Shortfall | None]:
             return reached(level, to_the_end=True), self.shortfall
 

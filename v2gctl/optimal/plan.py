@@ -249,6 +249,9 @@ class DayPlanner:
         first_hour_only: only the first hour's setpoints will be used (a receding-horizon
             controller): work that cannot change them is skipped.
         level_steps: the water level's replays (as many halvings' precision or better).
+        level_secant: find the water level by :class:`LevelSearch`; ``False``: by
+            ``level_steps`` halvings, each replay stopped at its first short hour (``mpc``:
+            its re-plans' levels only rank days by their Min).
         protect_fixed: lift unfixed hours only once no fixed hour lies ahead (a plan on a
             forecast cannot count on the energy its fixed hours were planned to leave).
         sensitivities: the Jacobians measured on ``engine`` (share one between planners on
@@ -275,6 +278,7 @@ class DayPlanner:
         first_hour: int = 0,
         first_hour_only: bool = False,
         level_steps: int = LEVEL_STEPS,
+        level_secant: bool = True,
         protect_fixed: bool = False,
         sensitivities: SensitivityCache | None = None,
         solved: dict[tuple, np.ndarray] | None = None,
@@ -287,6 +291,7 @@ class DayPlanner:
         self.charge_hours, self.hour_kwh = charge, hour_kwh
         self.first_hour_only = first_hour_only
         self.level_steps, self.protect_fixed = level_steps, protect_fixed
+        self.level_secant = level_secant
         self._set_day(profile, first_hour)
         self._idle: dict[tuple[int, float], np.ndarray] = {}
         self._warm: dict[int, np.ndarray] = {}
@@ -631,6 +636,15 @@ class DayPlanner:
             if got is None:
                 return best
             best, lo = got, need
+        if not self.level_secant:
+            for _ in range(self.level_steps):
+                level = 0.5 * (lo + hi)
+                got = reached(level)
+                if got is not None:
+                    best, lo = got, level
+                else:
+                    hi = level
+            return best
 
         # The unfixed hours start from idle, not from the greedy trial that failed to fix
         # them (it left them at their most): the level is a small lift above idle, reached

@@ -40,7 +40,7 @@ from v2gctl.errors import ConfigError
 
 #: Objectives of ``objective=`` (``hour_kwh=K`` prices hours instead).
 OBJECTIVES = ("hours",)
-#: Water-level replays per plan (the oracle's 10 resolve the level to 1e-4 pu or better; the
+#: Water-level bisection steps per plan (the oracle's 10 resolve the level to 1e-4 pu; the
 #: level only ranks days by their Min, and a plan is made every hour).
 LEVEL_STEPS = 6
 #: The largest price of a violation hour accepted, kWh.
@@ -166,7 +166,6 @@ class MPC(Controller):
                 hour_kwh=self.hour_kwh,
                 first_hour_only=True,
                 level_steps=LEVEL_STEPS,
-                level_secant=False,
                 protect_fixed=True,
                 sensitivities=shared.sensitivities,
                 solved=shared.solved,

@@ -18,8 +18,7 @@ allocation and SOC model the simulator uses:
    fixed hours only if the whole day, replayed from that hour on, still fixes every hour in
    the set (spending energy early can starve a later hour);
 2. water level: a common floor ``L`` under every active hour (``hours``: under the unfixed
-   hours only) is raised as long as every fixed hour stays fixed (:class:`LevelSearch`:
-   secant steps on how far the replays that miss a level fall short, else halving).
+   hours only) is raised by bisection as long as every fixed hour stays fixed.
 
 Charging (``charge=True``, EV days): in an active hour that is in the band without the hubs
 and needs no lift, the plan charges the plugged-in EVs as hard as the hour allows while its
@@ -31,7 +30,7 @@ kWh, and nothing is spent lifting hours that stay violated.
 ``first_hour`` plans the rest of a day (a receding-horizon controller's view): the supply
 factory then gives the state at that hour and earlier hours are left alone.
 
-Greedy and the level search are heuristics on a problem with integer hours: the plan is an upper
+Greedy and bisection are heuristics on a problem with integer hours: the plan is an upper
 reference that no controller in this package beats, not a proven global optimum.
 """
 
@@ -41,7 +40,7 @@ import copy
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 
@@ -61,23 +60,11 @@ from v2gctl.optimal.slp import (
 from v2gctl.profiles import DayProfile
 from v2gctl.supply import HubSupply
 
-T = TypeVar("T")
-
 #: An hour counts as fixed when its mean is at least the threshold plus this (pu), so that
 #: the simulator's own solve (warm-started differently, ~1e-7 pu apart) agrees.
 FIXED_SLACK = 1e-4
-#: Replays the water level's search may make (each a day replay).
+#: Bisection steps of the water level.
 LEVEL_STEPS = 10
-#: The water level's search stops once its bracket is this share of what ``level_steps``
-#: halvings would leave: a secant step on the failed replays' shortfall gets there in fewer
-#: replays than halving does to its own width.
-LEVEL_PRECISION = 1 / 8
-#: The slope of a first miss's gap the level search assumes (pu of the short hour's mean per
-#: pu of level): steeper than a fixed hour's measured ~6-9 on IEEE 34 EV days, so that the
-#: next try lands just below the miss and misses too.
-STEEP_GAP = -20.0
-#: A gap flatter than this (the same units) does not point at the level: halve instead.
-FLAT_GAP = -1.0
 #: How far above a water level the SLP aims (its tolerance is 2e-5 pu).
 LEVEL_MARGIN = 5e-5
 #: A target no hour reaches: the SLP then maximises the hourly mean (within the node caps).
@@ -122,17 +109,6 @@ class DayPlan:
         means = self.means[list(hours)]
         worst = -float(means.min()) if objective == "table" else 0.0
         return (int(np.sum(means < threshold)), worst, self.cost_kwh)
-
-
-@dataclass(frozen=True)
-class Shortfall:
-    """Why a replay was rejected: the hour, whether it was a fixed hour that fell out of the
-    band (``fixed``) or a lifted hour below the water level (``level``), and how far short it
-    ended (pu, negative)."""
-
-    hour: int
-    kind: str
-    gap: float
 
 
 def hour_limits(supply: HubSupply, p_max: np.ndarray, q_max: np.ndarray) -> HourLimits:
@@ -194,7 +170,7 @@ def sharing_planning() -> Iterator[None]:
     ``mpc`` solves), instead of compiling an engine and solving them again per controller;
     ``compare`` opens one around its rows. Outside, each controller plans on its own engine.
 
-    Scoped, not process-wide: a plan's level-search decisions turn on ~1e-7 pu, which another
+    Scoped, not process-wide: a plan's bisection decisions turn on ~1e-7 pu, which another
     history of solves on the engine moves (sharing across the paper's scenarios moved the
     five-hub aggressive EV oracle's Min by 2e-4), so a row must not depend on what else ran
     in the process: a sweep's tasks, or another scenario's rows.
@@ -248,10 +224,7 @@ class DayPlanner:
         first_hour: the first hour the plan may act in (earlier hours stay idle).
         first_hour_only: only the first hour's setpoints will be used (a receding-horizon
             controller): work that cannot change them is skipped.
-        level_steps: the water level's replays (as many halvings' precision or better).
-        level_secant: find the water level by :class:`LevelSearch`; ``False``: by
-            ``level_steps`` halvings, each replay stopped at its first short hour (``mpc``:
-            its re-plans' levels only rank days by their Min).
+        level_steps: bisection steps of the water level.
         protect_fixed: lift unfixed hours only once no fixed hour lies ahead (a plan on a
             forecast cannot count on the energy its fixed hours were planned to leave).
         sensitivities: the Jacobians measured on ``engine`` (share one between planners on
@@ -278,7 +251,6 @@ class DayPlanner:
         first_hour: int = 0,
         first_hour_only: bool = False,
         level_steps: int = LEVEL_STEPS,
-        level_secant: bool = True,
         protect_fixed: bool = False,
         sensitivities: SensitivityCache | None = None,
         solved: dict[tuple, np.ndarray] | None = None,
@@ -291,7 +263,6 @@ class DayPlanner:
         self.charge_hours, self.hour_kwh = charge, hour_kwh
         self.first_hour_only = first_hour_only
         self.level_steps, self.protect_fixed = level_steps, protect_fixed
-        self.level_secant = level_secant
         self._set_day(profile, first_hour)
         self._idle: dict[tuple[int, float], np.ndarray] = {}
         self._warm: dict[int, np.ndarray] = {}
@@ -300,8 +271,6 @@ class DayPlanner:
         self._solved: dict[tuple, np.ndarray] = {} if solved is None else solved
         self.sensitivities = SensitivityCache() if sensitivities is None else sensitivities
         self.simulations = 0
-        #: Why the last rejected replay was rejected (see :meth:`simulate`).
-        self.shortfall: Shortfall | None = None
         self._rival: DayPlan | None = None  # see plan()
         #: Whether hours are solved to convergence (hours a fleet does not couple; plan()).
         self._converge = True
@@ -382,7 +351,6 @@ class DayPlanner:
         start: int = 0,
         required: Sequence[int] = (),
         at_least: tuple[Sequence[int], float] | None = None,
-        to_the_end: bool = False,
     ) -> DayPlan | None:
         """The day with ``targets`` (hour -> target mean; other hours idle).
 
@@ -415,7 +383,6 @@ class DayPlanner:
         coupled = supply.view() is not None
         need = set(required)
         active, n = self._active, len(self.p_max)
-        worst: Shortfall | None = None
         hour = start
         try:
             for hour in range(start, n_hours):
@@ -437,23 +404,13 @@ class DayPlanner:
                 plan.x[hour] = x
                 self.engine.set_load_multiplier(lam)
                 plan.means[hour] = mean(solve_at(self.engine, x))
-                got = plan.means[hour]
-                short = None
-                if hour in need and got < self.threshold + FIXED_SLACK:
-                    short = Shortfall(hour, "fixed", got - self.threshold - FIXED_SLACK)
-                elif at_least is not None and hour in at_least[0] and got < at_least[1]:
-                    short = Shortfall(hour, "level", got - at_least[1])
-                if short is not None:
-                    if not to_the_end:
-                        self.shortfall = short
-                        return None
-                    worst = short if worst is None or short.gap < worst.gap else worst
+                if hour in need and plan.means[hour] < self.threshold + FIXED_SLACK:
+                    return None
+                if at_least is not None and hour in at_least[0] and plan.means[hour] < at_least[1]:
+                    return None
                 supply.commit(dispatch, 1.0)
         except SolveError as exc:  # name the hour being planned (the oracle plans before hour 0)
             raise SolveError(f"planning hour {hour}: {exc}") from None
-        if worst is not None:
-            self.shortfall = worst
-            return None
         plan.cost_kwh = float(supply.summary().get("energy_discharged_kwh", 0.0))
         return plan
 
@@ -607,27 +564,22 @@ class DayPlanner:
     def _water_level(
         self, plan: DayPlan, fixed: list[int], rest: list[int], ceiling: float
     ) -> DayPlan:
-        """Raise a floor under the hours (``rest``, or every active hour when empty) as long as
-        every fixed hour stays fixed: the highest level found by :class:`LevelSearch`."""
+        """Raise a floor under the hours (``rest``, or every active hour when empty) by
+        bisection, as long as every fixed hour stays fixed."""
         lifted = rest or self.active
         lo, hi = min(plan.means[h] for h in lifted), min(ceiling, self.v_max)
         start = min(lifted)
         required = [h for h in fixed if h >= start]
 
-        def reached(level: float, to_the_end: bool = False) -> DayPlan | None:
-            """The day with its floor at ``level``, if every lifted hour reaches it and every
-            fixed hour stays fixed (else ``None``, and :attr:`shortfall` says why)."""
+        def reached(level: float) -> DayPlan | None:
+            """The day with its floor at ``level``, if every lifted hour reaches it."""
             floor = level + LEVEL_MARGIN
             targets = {h: (max(self.target, floor) if rest == [] else self.target) for h in fixed}
             targets.update({h: max(targets.get(h, floor), floor) for h in lifted})
-            return self.simulate(
-                targets,
-                base=plan,
-                start=start,
-                required=required,
-                at_least=(lifted, level),
-                to_the_end=to_the_end,
+            got = self.simulate(
+                targets, base=plan, start=start, required=required, at_least=(lifted, level)
             )
+            return got if got is not None and min(got.means[h] for h in lifted) >= level else None
 
         best = plan
         need = self._rival_level(plan) if rest == [] else -np.inf
@@ -636,129 +588,11 @@ class DayPlanner:
             if got is None:
                 return best
             best, lo = got, need
-        if not self.level_secant:
-            for _ in range(self.level_steps):
-                level = 0.5 * (lo + hi)
-                got = reached(level)
-                if got is not None:
-                    best, lo = got, level
-                else:
-                    hi = level
-            return best
-
-        # The unfixed hours start from idle, not from the greedy trial that failed to fix
-        # them (it left them at their most): the level is a small lift above idle, reached
-        # from there in fewer SLP steps (five hubs aggressive EV, the first replay's 17 hour
-        # solves 0.27 -> 0.11 s).
-        for h in set(lifted).difference(fixed):
-            self._warm.pop(h, None)
-
-        def attempt(level: float) -> tuple[DayPlan | None, Shortfall | None]:
-            return reached(level, to_the_end=True), self.shortfall
-
-        return LevelSearch(lo, hi, self.level_steps).run(attempt) or best
-
-
-class LevelSearch:
-    """The highest water level a day reaches, in ``[lo, hi]`` (``lo`` reached).
-
-    On an EV day the fleet's energy holds the level to a small lift above the lowest hour:
-    the first try is a sixteenth of the bracket up, each try that reaches its level twice as
-    far (at most halfway), until one misses. A replay that misses is planned to the end of
-    the day and says how far its worst hour fell short (:class:`Shortfall`), a gap that
-    closes as the level falls. After a first miss the next try assumes a steep gap
-    (:data:`STEEP_GAP`: just below the miss, so that it misses too); then it is the secant
-    root of the last two misses, aimed back towards the nearer miss so that it lands close
-    (a tenth of the way; more after a try that reached its level, as the gap steepens near
-    the root); once that is within a few ``tol``, just below the root to reach it (done there
-    if the bracket is narrower than halving would leave it), else just above the level
-    reached, to close the bracket. Halving where the
-    line is flat (:data:`FLAT_GAP`) or its root lies outside the bracket; done once the
-    bracket is ``tol`` wide.
-    """
-
-    def __init__(self, lo: float, hi: float, steps: int) -> None:
-        self.lo, self.hi = lo, hi
-        #: The bracket ``steps`` halvings leave, and the search's own aim (a share of it).
-        self.halved = (hi - lo) * 0.5**steps
-        self.tol = self.halved * LEVEL_PRECISION
-        self.steps = steps
-        self._step = (hi - lo) / 16
-        self._back = 0.1
-        self._misses: list[tuple[float, float]] = []
-        self._aimed = self._reaching = self._done = False
-
-    @property
-    def width(self) -> float:
-        return self.hi - self.lo
-
-    def next_level(self) -> float | None:
-        """The level to try next; ``None`` once the bracket is narrow enough."""
-        lo, hi, tol = self.lo, self.hi, self.tol
-        self._aimed = self._reaching = False
-        if hi - lo <= tol or self._done:
-            return None
-        if not self._misses:
-            return min(lo + self._step, 0.5 * (lo + hi))
-        root = self._root()
-        if root is None or not lo - tol < root < hi:
-            return 0.5 * (lo + hi)
-        self._aimed = True
-        back = hi - root
-        if back > 5 * tol:
-            level = root + self._back * back
-        elif root - 0.5 * tol > lo:
-            level = root - 0.5 * tol  # reach it
-            self._reaching = True
-        else:
-            level = lo + 0.9 * tol  # reached: a miss just above closes the bracket
-        return min(max(level, lo + 0.5 * tol), hi - 0.5 * tol)
-
-    def run(self, attempt: Callable[[float], tuple[T | None, Shortfall | None]]) -> T | None:
-        """What ``attempt(level)`` gave at the highest level it reached (``None``: none).
-
-        ``attempt`` returns its result, or ``None`` and why. At most ``steps`` tries of the
-        secant; where they leave the bracket wider than ``steps`` halvings would, halving
-        goes on until it is not (at most ``steps`` more tries).
-        """
-        best = None
-        for replay in range(2 * self.steps):
-            level = self.next_level()
-            if level is None or (replay >= self.steps and self.width <= self.halved):
-                break
-            if replay >= self.steps:  # the secant's tries are spent: halve
-                level = 0.5 * (self.lo + self.hi)
-            got, why = attempt(level)
+        for _ in range(self.level_steps):
+            level = 0.5 * (lo + hi)
+            got = reached(level)
             if got is not None:
-                best = got
-                self.reached(level)
+                best, lo = got, level
             else:
-                self.missed(level, why)
+                hi = level
         return best
-
-    def reached(self, level: float) -> None:
-        self.lo = max(self.lo, level)
-        self._step *= 2
-        # Just below a root that two close misses agree on, and closer than halving gets:
-        # the miss that would close the bracket to ``tol`` is not worth its replay.
-        self._done = self._reaching and self.width <= self.halved
-        if self._aimed:
-            self._back = min(0.5, 2.5 * self._back)
-
-    def missed(self, level: float, why: Shortfall | None) -> None:
-        self.hi = min(self.hi, level)
-        if why is not None:
-            self._misses.append((level, why.gap))
-        if self._aimed:
-            self._back = max(0.1, 0.5 * self._back)
-
-    def _root(self) -> float | None:
-        """Where the gap closes: on :data:`STEEP_GAP` through a first miss, else on the line
-        through the last two misses; ``None`` where that line is flatter than
-        :data:`FLAT_GAP` (a starved hour's gap that the level hardly moves)."""
-        l2, g2 = self._misses[-1]
-        if len(self._misses) == 1:
-            return l2 - g2 / STEEP_GAP
-        l1, g1 = self._misses[-2]
-        slope = (g2 - g1) / (l2 - l1)
-        return l2 - g2 / slope if slope < FLAT_GAP else None

@@ -166,7 +166,6 @@ class MPC(Controller):
                 hour_kwh=self.hour_kwh,
                 first_hour_only=True,
                 level_steps=LEVEL_STEPS,
-                level_secant=False,
                 protect_fixed=True,
                 sensitivities=shared.sensitivities,
                 solved=shared.solved,

@@ -40,7 +40,7 @@ import copy
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 
@@ -60,16 +60,11 @@ from v2gctl.optimal.slp import (
 from v2gctl.profiles import DayProfile
 from v2gctl.supply import HubSupply
 
-T = TypeVar("T")
-
 #: An hour counts as fixed when its mean is at least the threshold plus this (pu), so that
 #: the simulator's own solve (warm-started differently, ~1e-7 pu apart) agrees.
 FIXED_SLACK = 1e-4
 #: Bisection steps of the water level.
 LEVEL_STEPS = 10
-#: Where the level search takes secant steps, it stops once its bracket is this share of
-#: what ``level_steps`` halvings leave.
-LEVEL_PRECISION = 1 / 8
 #: How far above a water level the SLP aims (its tolerance is 2e-5 pu).
 LEVEL_MARGIN = 5e-5
 #: A target no hour reaches: the SLP then maximises the hourly mean (within the node caps).
@@ -114,17 +109,6 @@ class DayPlan:
         means = self.means[list(hours)]
         worst = -float(means.min()) if objective == "table" else 0.0
         return (int(np.sum(means < threshold)), worst, self.cost_kwh)
-
-
-@dataclass(frozen=True)
-class Shortfall:
-    """Why a replay was rejected: the hour, whether a fixed hour fell out of the band
-    (``fixed``) or a lifted hour ended below the water level (``level``), and how far short
-    it ended (pu, negative)."""
-
-    hour: int
-    kind: str
-    gap: float
 
 
 def hour_limits(supply: HubSupply, p_max: np.ndarray, q_max: np.ndarray) -> HourLimits:
@@ -240,9 +224,7 @@ class DayPlanner:
         first_hour: the first hour the plan may act in (earlier hours stay idle).
         first_hour_only: only the first hour's setpoints will be used (a receding-horizon
             controller): work that cannot change them is skipped.
-        level_steps: bisection steps of the water level (:class:`LevelSearch`).
-        level_secant: let the water level take secant steps (:class:`LevelSearch`); ``False``:
-            ``level_steps`` halvings only (``mpc``: its re-plans' levels only rank days).
+        level_steps: bisection steps of the water level.
         protect_fixed: lift unfixed hours only once no fixed hour lies ahead (a plan on a
             forecast cannot count on the energy its fixed hours were planned to leave).
         sensitivities: the Jacobians measured on ``engine`` (share one between planners on
@@ -269,7 +251,6 @@ class DayPlanner:
         first_hour: int = 0,
         first_hour_only: bool = False,
         level_steps: int = LEVEL_STEPS,
-        level_secant: bool = True,
         protect_fixed: bool = False,
         sensitivities: SensitivityCache | None = None,
         solved: dict[tuple, np.ndarray] | None = None,
@@ -282,7 +263,6 @@ class DayPlanner:
         self.charge_hours, self.hour_kwh = charge, hour_kwh
         self.first_hour_only = first_hour_only
         self.level_steps, self.protect_fixed = level_steps, protect_fixed
-        self.level_secant = level_secant
         self._set_day(profile, first_hour)
         self._idle: dict[tuple[int, float], np.ndarray] = {}
         self._warm: dict[int, np.ndarray] = {}
@@ -291,8 +271,6 @@ class DayPlanner:
         self._solved: dict[tuple, np.ndarray] = {} if solved is None else solved
         self.sensitivities = SensitivityCache() if sensitivities is None else sensitivities
         self.simulations = 0
-        #: Why the last rejected replay was rejected (see :meth:`simulate`).
-        self.shortfall: Shortfall | None = None
         self._rival: DayPlan | None = None  # see plan()
         #: Whether hours are solved to convergence (hours a fleet does not couple; plan()).
         self._converge = True
@@ -381,7 +359,7 @@ class DayPlanner:
         keeps no states: its day is simulated from the first hour). ``None`` as soon as an
         hour in ``required`` ends unfixed, or (``at_least = (hours, level)``) an hour in
         ``hours`` ends below ``level``: the caller would reject the day, so the hours after it
-        are not planned (:attr:`shortfall` then says which hour fell short, and by how much).
+        are not planned.
         """
         self.simulations += 1
         n_hours, n2 = len(self.profile.load_multiplier), 2 * len(self.p_max)
@@ -426,12 +404,9 @@ class DayPlanner:
                 plan.x[hour] = x
                 self.engine.set_load_multiplier(lam)
                 plan.means[hour] = mean(solve_at(self.engine, x))
-                got = plan.means[hour]
-                if hour in need and got < self.threshold + FIXED_SLACK:
-                    self.shortfall = Shortfall(hour, "fixed", got - self.threshold - FIXED_SLACK)
+                if hour in need and plan.means[hour] < self.threshold + FIXED_SLACK:
                     return None
-                if at_least is not None and hour in at_least[0] and got < at_least[1]:
-                    self.shortfall = Shortfall(hour, "level", got - at_least[1])
+                if at_least is not None and hour in at_least[0] and plan.means[hour] < at_least[1]:
                     return None
                 supply.commit(dispatch, 1.0)
         except SolveError as exc:  # name the hour being planned (the oracle plans before hour 0)
@@ -613,99 +588,11 @@ class DayPlanner:
             if got is None:
                 return best
             best, lo = got, need
-        if not self.level_secant:
-            for _ in range(self.level_steps):
-                level = 0.5 * (lo + hi)
-                got = reached(level)
-                if got is not None:
-                    best, lo = got, level
-                else:
-                    hi = level
-            return best
-
-        def attempt(level: float) -> tuple[DayPlan | None, Shortfall | None]:
-            return reached(level), self.shortfall
-
-        return LevelSearch(lo, hi, self.level_steps).run(attempt) or best
-
-
-class LevelSearch:
-    """The water level's bisection, with secant steps where the fleet's energy holds it.
-
-    Halving ``[lo, hi]`` (``lo`` reached), as before, until two misses in a row are the same
-    fixed hour falling out of the band (:class:`Shortfall`): the lifted hours then take the
-    energy that hour needs, and its gap closes smoothly as the level falls, so the next try
-    is the secant root of those two gaps, aimed a tenth of the way back towards the miss so
-    that it lands close (just below the root once it is within a few ``tol``, then just
-    above the level reached, to close the bracket). Halving wherever there is no such pair
-    or the root lies outside the bracket: on a day where no pair turns up (five hubs mild,
-    where lifted hours fall short of the level and the replays' warm starts decide how far,
-    secant steps from below did worse on 7 of 12 fleet-aware days) every try is the
-    bisection's.
-    """
-
-    def __init__(self, lo: float, hi: float, steps: int) -> None:
-        self.lo, self.hi, self.steps = lo, hi, steps
-        #: The bracket ``steps`` halvings leave, and the secant's own aim (a share of it).
-        self.halved = (hi - lo) * 0.5**steps
-        self.tol = self.halved * LEVEL_PRECISION
-        self._halved = self.halved * (1 + 1e-9)  # what the halvings leave, to rounding
-        self._misses: list[tuple[float, Shortfall | None]] = []
-        self._reaching = self._done = False
-
-    def run(self, attempt: Callable[[float], tuple[T | None, Shortfall | None]]) -> T | None:
-        """What ``attempt(level)`` gave at the highest level it reached (``None``: none).
-
-        ``attempt`` returns its result, or ``None`` and why. At most ``steps`` tries; where
-        secant tries left the bracket wider than ``steps`` halvings would, halving goes on
-        until it is not (at most ``steps`` more).
-        """
-        best = None
-        for replay in range(2 * self.steps):
-            level = self.next_level()
-            if level is None or (replay >= self.steps and self.hi - self.lo <= self._halved):
-                break
-            if replay >= self.steps:  # the secant's tries are spent: halve
-                level = 0.5 * (self.lo + self.hi)
-            got, why = attempt(level)
+        for _ in range(self.level_steps):
+            level = 0.5 * (lo + hi)
+            got = reached(level)
             if got is not None:
-                best = got
-                self.lo = level
-                # Just below a root two close misses agree on, and closer than halving gets:
-                # the miss that would close the bracket to ``tol`` is not worth its replay.
-                self._done = self._reaching and self.hi - self.lo <= self._halved
+                best, lo = got, level
             else:
-                self.hi = level
-                self._misses.append((level, why))
+                hi = level
         return best
-
-    def next_level(self) -> float | None:
-        """The level to try next; ``None`` once the bracket is narrow enough."""
-        lo, hi, tol = self.lo, self.hi, self.tol
-        self._reaching = False
-        if hi - lo <= tol or self._done:
-            return None
-        root = self._secant_root()
-        if root is None or not lo - tol < root < hi:
-            return 0.5 * (lo + hi)
-        back = hi - root
-        if back > 5 * tol:
-            level = root + 0.1 * back
-        elif root - 0.5 * tol > lo:
-            level, self._reaching = root - 0.5 * tol, True
-        else:
-            level = lo + 0.9 * tol  # reached just below: a miss just above closes the bracket
-        return min(max(level, lo + 0.5 * tol), hi - 0.5 * tol)
-
-    def _secant_root(self) -> float | None:
-        """Where the gap of the last two misses closes on the line through them (``None``
-        unless both are the same fixed hour and its gap shrinks as the level falls)."""
-        if len(self._misses) < 2:
-            return None
-        (l1, s1), (l2, s2) = self._misses[-2:]
-        if s1 is None or s2 is None or (s1.hour, s1.kind) != (s2.hour, s2.kind):
-            return None
-        if s2.kind != "fixed":
-            return None
-        slope = (s2.gap - s1.gap) / (l2 - l1)
-        return l2 - s2.gap / slope if slope < 0.0 else None

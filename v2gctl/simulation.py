@@ -250,12 +250,14 @@ class DaySimulator:
                 v = engine.solve()
                 if active:
                     v, actions[hour], dispatch, iterations[hour], settled[hour] = (
-                        self._control_hour(controller, hour, lam, v)
+                        self._control_hour(controller, hour, lam, v, idle)
                     )
             except SolveError as exc:
                 raise SolveError(f"hour {hour}: {exc}") from None
             volts[hour] = v
-            if active:  # else the hubs idle: their rows keep the zeros they start with
+            if (
+                dispatch is not idle
+            ):  # else the hubs idle: their rows keep the zeros they start with
                 setpoints[hour, 0], setpoints[hour, 1] = dispatch.p_kw, dispatch.q_kvar
                 if not engine.hubs_idle:  # else it delivers zeros: the row keeps its zeros
                     grid[hour] = engine.hub_output()
@@ -303,13 +305,22 @@ class DaySimulator:
             yield result
 
     def _control_hour(
-        self, controller: Controller, hour: int, lam: float, v_idle: np.ndarray
+        self, controller: Controller, hour: int, lam: float, v_idle: np.ndarray, idle: Any
     ) -> tuple[np.ndarray, np.ndarray, Any, int, bool]:
-        """One control step; for closed-loop controllers, iterate to the fixed point."""
+        """One control step; for closed-loop controllers, iterate to the fixed point.
+
+        ``idle`` is the supply's dispatch of a request of nothing (the hubs are idle at
+        ``v_idle``).
+        """
         if not getattr(controller, "closed_loop", False):
             # Open loop: one undamped step from idle, 0 + 1 * (wanted - 0) == wanted, except
             # that the sum turned -0.0 into 0.0, as ``+ 0.0`` does.
             action = self._request(controller, hour, lam, v_idle, 0) + _ZERO
+            if not np.count_nonzero(action):
+                # Nothing asked: +0.0 requests, which every supply limits to the idle dispatch
+                # (as it does in the hours outside the window), and the idle hubs keep the
+                # voltages of the idle solve (the engine would return them unsolved).
+                return v_idle, action, idle, 1, True
             dispatch, v = self._dispatch(action)
             return v, action, dispatch, 1, True
         v = v_idle

@@ -95,18 +95,37 @@ class DayResult:
     """One simulated day: tidy hourly rows, the node voltage matrix and the summary.
 
     The tables are built from plain arrays on first access, so that runs which only need the
-    summary (sweeps, training evaluation) do not pay for pandas.
+    summary (sweeps, training evaluation) do not pay for pandas; the simulator also hands
+    its columns over as a function that assembles them when :attr:`columns` is first read
+    (the fleet's per-hour capability, means and stacks are most of an EV day's own cost).
     """
 
     scenario: Scenario
     controller: str
-    #: Column name -> one value per (hour, hub) row, hour-major.
+    #: Column name -> one value per (hour, hub) row, hour-major (or a function giving them).
     columns: dict[str, np.ndarray]
     #: Hours x nodes, per-unit voltage magnitudes after the control action.
     voltage_matrix: np.ndarray
     node_names: tuple[str, ...]
     summary: dict[str, Any]
     meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if callable(self.columns):  # assembled on first access (see __getattr__)
+            self.__dict__["_build_columns"] = self.__dict__.pop("columns")
+
+    def __getattr__(self, name: str) -> Any:
+        # Only reached for attributes not in the instance dict: ``columns`` before it is built.
+        build = self.__dict__.get("_build_columns") if name == "columns" else None
+        if build is None:
+            raise AttributeError(name)
+        columns = self.__dict__["columns"] = build()
+        del self.__dict__["_build_columns"]
+        return columns
+
+    def __getstate__(self) -> dict[str, Any]:  # copies and pickles hold the columns built
+        self.columns  # noqa: B018 - builds them
+        return self.__dict__
 
     @functools.cached_property
     def hourly(self) -> pd.DataFrame:
@@ -276,7 +295,6 @@ class DaySimulator:
             "p_req_kw": actions[:, :, 0] * self.p_max,
             "q_req_kvar": actions[:, :, 1] * self.q_max,
         }
-        per_hub.update(supply.hourly_columns())
         if profile is not self.profile:  # the hours as they happened, not as forecast
             per_hub["load_multiplier"] = np.repeat(profile.load_multiplier[:, None], n_hubs, 1)
             per_hub["participation"] = np.repeat(profile.participation[:, None], n_hubs, 1)
@@ -284,7 +302,11 @@ class DaySimulator:
 
     def run_days(self, controller: Controller, days: int, *, name: str = "") -> list[DayResult]:
         """``days`` consecutive days on one fleet, as a list (see :meth:`iter_days`)."""
-        return list(self.iter_days(controller, days, name=name))
+        results = []
+        for result in self.iter_days(controller, days, name=name):
+            result.columns  # noqa: B018 - built now: the list keeps each day's table, not its fleet
+            results.append(result)
+        return results
 
     def iter_days(
         self, controller: Controller, days: int, *, name: str = ""
@@ -404,28 +426,18 @@ class DaySimulator:
         settled: np.ndarray,
         volts: np.ndarray,
     ) -> DayResult:
+        """The day's summary now, its columns when first read (from arrays nothing changes
+        after the day: the day's own, and the supply's day as it ended)."""
         node_names = self.engine.node_names
         n_hubs = len(self.hubs)
-        columns: dict[str, Any] = dict(self._scenario_columns)
-        for key in ("load_multiplier", "participation"):
-            if key in per_hub:
-                columns[key] = per_hub.pop(key).reshape(-1)
-        for key in _COLUMN_ORDER:
-            if key in per_hub:
-                columns[key] = per_hub[key].reshape(-1)
-        for key, values in per_hub.items():
-            columns.setdefault(key, values.reshape(-1))
-        columns["inner_iterations"] = _per_row(iterations, n_hubs)
-        columns["inner_converged"] = _per_row(settled, n_hubs)
         metric_v, metric_names = volts, node_names
         if self.scenario.metric_nodes != "all":
             chosen = self._metric_nodes
             metric_v, metric_names = volts[:, chosen], tuple(node_names[i] for i in chosen)
         hourly, summary = day_metrics(metric_v, metric_names)
-        for key, values in hourly.items():
-            columns[key] = _per_row(values, n_hubs)
         summary["metric_nodes"] = self.scenario.metric_nodes
         summary.update(self.supply.summary())
+        supply_columns = self.supply.deferred_columns()  # after the summary's sums
         grid_p = per_hub["p_grid_kw"]
         # np.maximum(x, 0.0) is np.clip(x, 0, None) (-0.0 -> 0.0 included), but cheaper.
         summary["grid_energy_injected_kwh"] = round(float(_add(np.maximum(grid_p, 0.0), None)), 6)
@@ -433,6 +445,24 @@ class DaySimulator:
         summary["unsettled_hours"] = len(settled) - int(np.count_nonzero(settled))
         summary["load_noise"] = self.scenario.load_noise
         summary["participation_noise"] = self.scenario.participation_noise
+        scenario_columns = self._scenario_columns
+
+        def columns() -> dict[str, np.ndarray]:
+            out: dict[str, Any] = dict(scenario_columns)
+            for key in ("load_multiplier", "participation"):
+                if key in per_hub:
+                    out[key] = per_hub.pop(key).reshape(-1)
+            for key in _COLUMN_ORDER:
+                if key in per_hub:
+                    out[key] = per_hub[key].reshape(-1)
+            for key, values in supply_columns().items():
+                out.setdefault(key, values.reshape(-1))
+            out["inner_iterations"] = _per_row(iterations, n_hubs)
+            out["inner_converged"] = _per_row(settled, n_hubs)
+            for key, values in hourly.items():
+                out[key] = _per_row(values, n_hubs)
+            return out
+
         label = name or type(controller).__name__
         return DayResult(self.scenario, label, columns, volts, node_names, summary)
 

@@ -7,6 +7,7 @@ is the paper's "no EV" case: a hub delivers the request up to its rating. The EV
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -56,6 +57,10 @@ class HubSupply(Protocol):
         """Per-hub result columns for the hours committed since ``reset``, each of shape
         ``(hours, n_hubs)``; the same keys every day."""
 
+    def deferred_columns(self) -> Callable[[], dict[str, np.ndarray]]:
+        """:meth:`hourly_columns` of the day as it is now, computed when called (even after
+        later days): most runs read only the summary."""
+
     def summary(self) -> dict[str, float]:
         """Day totals for the summary."""
 
@@ -99,6 +104,10 @@ class RatedSupply:
 
     def hourly_columns(self) -> dict[str, np.ndarray]:
         return {"rho": np.ones((len(self._p_kw), len(self._met)))}
+
+    def deferred_columns(self) -> Callable[[], dict[str, np.ndarray]]:
+        shape = (len(self._p_kw), len(self._met))
+        return lambda: {"rho": np.ones(shape)}
 
     def summary(self) -> dict[str, float]:
         energy = np.array(self._p_kw) if self._p_kw else np.zeros(1)

@@ -12,6 +12,7 @@ State lives in arrays of shape ``(n_hubs, evs_per_hub)``.
 from __future__ import annotations
 
 import copy
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -418,6 +419,11 @@ class FleetSupply:
             "soh_loss": _add(soh[:-1] - soh[1:], 2) / n_ev,
             "fleet_mean_soh": _add(soh[1:], 2) / n_ev,
         }
+
+    def deferred_columns(self) -> Callable[[], dict[str, np.ndarray]]:
+        """:meth:`hourly_columns` of the day so far, from a copy of the fleet as it is (a few
+        attribute copies: see :meth:`__deepcopy__`), computed when called."""
+        return copy.deepcopy(self).hourly_columns
 
     def _hourly_avail(self, soc: np.ndarray, soh: np.ndarray, plugged: np.ndarray) -> np.ndarray:
         """Per hour ``[discharge, charge]`` capability of each hub, shape ``(hours, 2, n_hubs)``.

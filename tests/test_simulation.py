@@ -95,3 +95,34 @@ def test_a_reused_simulator_gives_a_fresh_simulators_numbers():
     fresh_sim = DaySimulator(scenario)
     fresh = fresh_sim.run(FullOutput(fresh_sim.context()))
     assert np.array_equal(again.voltage_matrix, fresh.voltage_matrix)
+
+
+@pytest.mark.parametrize("ev", [True, False])
+def test_columns_read_after_later_days_are_the_days_own(ev):
+    """A day's columns are assembled when first read, from its own arrays and a copy of the
+    supply's day: reading them after other days ran (another controller, a next day) gives
+    what reading them at once gives, bit for bit; copies and pickles carry them."""
+    import copy
+    import pickle
+
+    scenario = Scenario(hubs=PAPER_FIVE, ev_constraints=ev, participation_noise=0.1, seed=2)
+
+    def columns_at_once(name: str) -> dict:
+        sim = DaySimulator(scenario)
+        return sim.run(sim.make_controller(name), name=name).columns
+
+    sim = DaySimulator(scenario)
+    droop = sim.run(sim.make_controller("droop"), name="droop")
+    none = sim.run(sim.make_controller("none"), name="none")
+    later = list(sim.iter_days(sim.make_controller("none"), 2))
+    assert "columns" not in droop.__dict__  # not built yet
+    for result, name in ((droop, "droop"), (none, "none"), (later[0], "none")):
+        expected = columns_at_once(name)
+        for got in (result.columns, pickle.loads(pickle.dumps(result)).columns):
+            assert list(got) == list(expected)
+            for key, values in expected.items():
+                a, b = np.asarray(got[key]), np.asarray(values)
+                same = a.tolist() == b.tolist() if a.dtype == object else a.tobytes() == b.tobytes()
+                assert a.dtype == b.dtype and a.shape == b.shape and same, key
+    assert copy.deepcopy(none).columns.keys() == none.columns.keys()
+    assert "columns" in sim.run_days(sim.make_controller("none"), 2)[0].__dict__

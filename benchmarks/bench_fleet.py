@@ -24,22 +24,28 @@ TARGET, TARGET_NONE_MULTI_HUB = 2.0, 1.6
 
 
 def interleaved(sims: dict[bool, DaySimulator], controller: str, days: int) -> dict:
-    """Median day CPU time and solves in the V2G window per simulator, the days alternating.
+    """Median day CPU time, the same with the day's columns read, and solves in the V2G
+    window per simulator, the days alternating.
 
     Alternating the two scenarios day by day keeps a shared machine's load changes out of
-    the ratio.
+    the ratio. A day's columns are assembled when first read (most runs read only the
+    summary): the second time counts them too.
     """
     ctrls = {ev: sim.make_controller(controller) for ev, sim in sims.items()}
     times: dict[bool, list[float]] = {ev: [] for ev in sims}
+    with_columns: dict[bool, list[float]] = {ev: [] for ev in sims}
     iterations = dict.fromkeys(sims, 0)
     for _ in range(days):
         for ev, sim in sims.items():
             t0 = clock()
             result = sim.run(ctrls[ev], name=controller)
-            times[ev].append(clock() - t0)
+            t1 = clock()
+            result.columns  # noqa: B018 - assembled now
+            times[ev].append(t1 - t0)
+            with_columns[ev].append(clock() - t0)
             hours = result.hourly.groupby("hour")["inner_iterations"].first()
             iterations[ev] = int(hours.sum())
-    return {ev: (typical(t), iterations[ev]) for ev, t in times.items()}
+    return {ev: (typical(times[ev]), typical(with_columns[ev]), iterations[ev]) for ev in sims}
 
 
 def main() -> None:
@@ -58,12 +64,16 @@ def main() -> None:
         for sim in sims.values():  # warm up
             sim.run(sim.make_controller(controller))
         timed = interleaved(sims, controller, args.days)
-        (with_fleet, it_fleet), (without, it_plain) = timed[True], timed[False]
+        (with_fleet, read_fleet, it_fleet), (without, read_plain, it_plain) = (
+            timed[True],
+            timed[False],
+        )
         target = TARGET_NONE_MULTI_HUB if controller == "none" and len(hubs) > 1 else TARGET
         print(
             f"{controller:>8}: with fleet {with_fleet * 1e3:7.2f} ms/day ({it_fleet} solves in "
             f"the window), without {without * 1e3:7.2f} ms/day ({it_plain}); "
-            f"ratio {with_fleet / without:.2f}x (target <= {target}x)"
+            f"ratio {with_fleet / without:.2f}x (target <= {target}x); "
+            f"with the columns read {read_fleet / read_plain:.2f}x"
         )
 
 

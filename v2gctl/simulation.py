@@ -269,8 +269,10 @@ class DaySimulator:
                 v = engine.solve()
                 if active:
                     v, actions[hour], dispatch, iterations[hour], settled[hour] = (
-                        self._control_hour(controller, hour, lam, v, idle)
+                        self._control_hour(controller, hour, lam, v, idle, hub_v[hour])
                     )
+                else:
+                    np.matmul(self._hub_mean, v, out=hub_v[hour])
             except SolveError as exc:
                 raise SolveError(f"hour {hour}: {exc}") from None
             volts[hour] = v
@@ -280,7 +282,6 @@ class DaySimulator:
                 setpoints[hour, 0], setpoints[hour, 1] = dispatch.p_kw, dispatch.q_kvar
                 if not engine.hubs_idle:  # else it delivers zeros: the row keeps its zeros
                     grid[hour] = engine.hub_output()
-            np.matmul(self._hub_mean, v, out=hub_v[hour])
             supply.commit(dispatch, 1.0)
             if progress:
                 progress(hour)
@@ -327,23 +328,32 @@ class DaySimulator:
             yield result
 
     def _control_hour(
-        self, controller: Controller, hour: int, lam: float, v_idle: np.ndarray, idle: Any
+        self,
+        controller: Controller,
+        hour: int,
+        lam: float,
+        v_idle: np.ndarray,
+        idle: Any,
+        hub_row: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, Any, int, bool]:
         """One control step; for closed-loop controllers, iterate to the fixed point.
 
         ``idle`` is the supply's dispatch of a request of nothing (the hubs are idle at
-        ``v_idle``).
+        ``v_idle``); the hub voltages at the step's final voltages go into ``hub_row``.
         """
         if not getattr(controller, "closed_loop", False):
             # Open loop: one undamped step from idle, 0 + 1 * (wanted - 0) == wanted, except
             # that the sum turned -0.0 into 0.0, as ``+ 0.0`` does.
-            action = self._request(controller, hour, lam, v_idle, 0) + _ZERO
+            hub_v_idle = self.hub_voltages(v_idle)
+            action = self._request(controller, hour, lam, v_idle, 0, hub_v_idle) + _ZERO
             if not np.count_nonzero(action):
                 # Nothing asked: +0.0 requests, which every supply limits to the idle dispatch
                 # (as it does in the hours outside the window), and the idle hubs keep the
                 # voltages of the idle solve (the engine would return them unsolved).
+                hub_row[...] = hub_v_idle
                 return v_idle, action, idle, 1, True
             dispatch, v = self._dispatch(action)
+            np.matmul(self._hub_mean, v, out=hub_row)
             return v, action, dispatch, 1, True
         v = v_idle
         action = np.zeros((len(self.hubs), 2))
@@ -355,6 +365,7 @@ class DaySimulator:
             step = self._request(controller, hour, lam, v, iteration) - action
             residual = float(_max(np.abs(step), None))
             if iteration > 0 and residual < tolerance:
+                np.matmul(self._hub_mean, v, out=hub_row)
                 return v, action, dispatch, iteration, True
             if residual >= last_residual:
                 # Oscillating (hubs coupled through the feeder): a smaller step is stable.
@@ -362,17 +373,25 @@ class DaySimulator:
             last_residual = residual
             action = action + damping * step
             dispatch, v = self._dispatch(action)
+        np.matmul(self._hub_mean, v, out=hub_row)
         return v, action, dispatch, MAX_INNER_ITERATIONS, False
 
     def _request(
-        self, controller: Controller, hour: int, lam: float, v: np.ndarray, iteration: int
+        self,
+        controller: Controller,
+        hour: int,
+        lam: float,
+        v: np.ndarray,
+        iteration: int,
+        hub_v: np.ndarray | None = None,
     ) -> np.ndarray:
-        """The controller's clipped action on the voltages ``v``."""
+        """The controller's clipped action on the voltages ``v`` (``hub_v``: their hub
+        voltages, when known)."""
         obs = Observation(
             hour=hour,
             load_multiplier=lam,
             node_voltages_pu=v,
-            hub_voltages_pu=self.hub_voltages(v),
+            hub_voltages_pu=self.hub_voltages(v) if hub_v is None else hub_v,
             fleet=self.supply.view(),
             iteration=iteration,
         )

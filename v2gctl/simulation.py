@@ -245,11 +245,11 @@ class DaySimulator:
         zeros = np.zeros(n_hubs)
         n_hours = len(profile.load_multiplier)
         volts = np.zeros((n_hours, len(engine.node_names)))
-        # One write per hour and array: (a_P, a_Q), (P_set, Q_set), (P_grid, Q_grid), V_hub.
+        # One write per hour and array: (a_P, a_Q), (P_set, Q_set), (P_grid, Q_grid); the hub
+        # voltages follow from ``volts`` when the columns are read.
         actions = np.zeros((n_hours, n_hubs, 2))
         setpoints = np.zeros((n_hours, 2, n_hubs))
         grid = np.zeros((n_hours, n_hubs, 2))
-        hub_v = np.zeros((n_hours, n_hubs))
         iterations = np.zeros(n_hours, dtype=int)
         settled = np.ones(n_hours, dtype=bool)
         idle = supply.limit(zeros, zeros)
@@ -269,10 +269,8 @@ class DaySimulator:
                 v = engine.solve()
                 if active:
                     v, actions[hour], dispatch, iterations[hour], settled[hour] = (
-                        self._control_hour(controller, hour, lam, v, idle, hub_v[hour])
+                        self._control_hour(controller, hour, lam, v, idle)
                     )
-                else:
-                    np.matmul(self._hub_mean, v, out=hub_v[hour])
             except SolveError as exc:
                 raise SolveError(f"hour {hour}: {exc}") from None
             volts[hour] = v
@@ -292,7 +290,6 @@ class DaySimulator:
             "q_set_kvar": setpoints[:, 1],
             "p_grid_kw": grid[:, :, 0],
             "q_grid_kvar": grid[:, :, 1],
-            "hub_voltage_pu": hub_v,
             "p_req_kw": actions[:, :, 0] * self.p_max,
             "q_req_kvar": actions[:, :, 1] * self.q_max,
         }
@@ -334,26 +331,22 @@ class DaySimulator:
         lam: float,
         v_idle: np.ndarray,
         idle: Any,
-        hub_row: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, Any, int, bool]:
         """One control step; for closed-loop controllers, iterate to the fixed point.
 
         ``idle`` is the supply's dispatch of a request of nothing (the hubs are idle at
-        ``v_idle``); the hub voltages at the step's final voltages go into ``hub_row``.
+        ``v_idle``).
         """
         if not getattr(controller, "closed_loop", False):
             # Open loop: one undamped step from idle, 0 + 1 * (wanted - 0) == wanted, except
             # that the sum turned -0.0 into 0.0, as ``+ 0.0`` does.
-            hub_v_idle = self.hub_voltages(v_idle)
-            action = self._request(controller, hour, lam, v_idle, 0, hub_v_idle) + _ZERO
+            action = self._request(controller, hour, lam, v_idle, 0) + _ZERO
             if not np.count_nonzero(action):
                 # Nothing asked: +0.0 requests, which every supply limits to the idle dispatch
                 # (as it does in the hours outside the window), and the idle hubs keep the
                 # voltages of the idle solve (the engine would return them unsolved).
-                hub_row[...] = hub_v_idle
                 return v_idle, action, idle, 1, True
             dispatch, v = self._dispatch(action)
-            np.matmul(self._hub_mean, v, out=hub_row)
             return v, action, dispatch, 1, True
         v = v_idle
         action = np.zeros((len(self.hubs), 2))
@@ -365,7 +358,6 @@ class DaySimulator:
             step = self._request(controller, hour, lam, v, iteration) - action
             residual = float(_max(np.abs(step), None))
             if iteration > 0 and residual < tolerance:
-                np.matmul(self._hub_mean, v, out=hub_row)
                 return v, action, dispatch, iteration, True
             if residual >= last_residual:
                 # Oscillating (hubs coupled through the feeder): a smaller step is stable.
@@ -373,7 +365,6 @@ class DaySimulator:
             last_residual = residual
             action = action + damping * step
             dispatch, v = self._dispatch(action)
-        np.matmul(self._hub_mean, v, out=hub_row)
         return v, action, dispatch, MAX_INNER_ITERATIONS, False
 
     def _request(
@@ -383,15 +374,13 @@ class DaySimulator:
         lam: float,
         v: np.ndarray,
         iteration: int,
-        hub_v: np.ndarray | None = None,
     ) -> np.ndarray:
-        """The controller's clipped action on the voltages ``v`` (``hub_v``: their hub
-        voltages, when known)."""
+        """The controller's clipped action on the voltages ``v``."""
         obs = Observation(
             hour=hour,
             load_multiplier=lam,
             node_voltages_pu=v,
-            hub_voltages_pu=self.hub_voltages(v) if hub_v is None else hub_v,
+            hub_voltages_pu=self.hub_voltages(v),
             fleet=self.supply.view(),
             iteration=iteration,
         )
@@ -417,6 +406,14 @@ class DaySimulator:
         dispatch = self.supply.limit(request[:, 0], request[:, 1])
         self.engine.set_hub_setpoints(dispatch.p_kw, dispatch.q_kvar)
         return dispatch, self.engine.solve()
+
+    def _recorded_hub_voltages(self, volts: np.ndarray) -> np.ndarray:
+        """Each hour's hub voltages (hours x hubs) from its node voltages, row by row as
+        :meth:`hub_voltages` computes a controller's (the same product, so the same bits)."""
+        hub_v = np.empty((len(volts), len(self.hubs)))
+        for hour, v in enumerate(volts):
+            np.matmul(self._hub_mean, v, out=hub_v[hour])
+        return hub_v
 
     @functools.cached_property
     def _scenario_columns(self) -> dict[str, np.ndarray]:
@@ -467,6 +464,7 @@ class DaySimulator:
         scenario_columns = self._scenario_columns
 
         def columns() -> dict[str, np.ndarray]:
+            per_hub["hub_voltage_pu"] = self._recorded_hub_voltages(volts)
             out: dict[str, Any] = dict(scenario_columns)
             for key in ("load_multiplier", "participation"):
                 if key in per_hub:

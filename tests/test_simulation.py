@@ -126,3 +126,30 @@ def test_columns_read_after_later_days_are_the_days_own(ev):
                 assert a.dtype == b.dtype and a.shape == b.shape and same, key
     assert copy.deepcopy(none).columns.keys() == none.columns.keys()
     assert "columns" in sim.run_days(sim.make_controller("none"), 2)[0].__dict__
+
+
+def test_step_observation_hub_voltages_on_first_read():
+    """A control step's hub voltages are computed when first read: the same bits as the
+    simulator's product, read-only, and copies, pickles and replace() carry them."""
+    import dataclasses
+    import pickle
+
+    sim = DaySimulator(Scenario(hubs=PAPER_FIVE, ev_constraints=False))
+    seen = []
+
+    class Recorder(FullOutput):
+        def act(self, observation):
+            seen.append(observation)
+            return super().act(observation)
+
+    sim.run(Recorder(sim.context()))
+    obs = seen[3]
+    assert "hub_voltages_pu" not in obs.__dict__
+    copied = pickle.loads(pickle.dumps(obs))
+    hub_v = obs.hub_voltages_pu
+    assert hub_v.tobytes() == sim.hub_voltages(obs.node_voltages_pu).tobytes()
+    assert not hub_v.flags.writeable
+    assert copied.hub_voltages_pu.tobytes() == hub_v.tobytes()
+    replaced = dataclasses.replace(seen[4], iteration=7)
+    assert replaced.hub_voltages_pu.tobytes() == seen[4].hub_voltages_pu.tobytes()
+    assert replaced.iteration == 7 and "hub_voltages_pu" in replaced.__dict__

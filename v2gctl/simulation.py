@@ -27,7 +27,7 @@ from v2gctl.errors import ConfigError, PluginError, SolveError, V2GError
 from v2gctl.hubs import DEFAULT_P_MAX_KW, DEFAULT_Q_MAX_KVAR, Hub, connect_hubs
 from v2gctl.metrics import day_metrics, metric_node_indices
 from v2gctl.multiday import MAX_DAYS
-from v2gctl.profiles import DayProfile, load_profile
+from v2gctl.profiles import DayProfile, load_profile, read_only
 from v2gctl.resources import resolve_feeder
 from v2gctl.siting import Siting, auto_hub_count, site_hubs
 from v2gctl.supply import HubSupply, make_supply
@@ -376,14 +376,7 @@ class DaySimulator:
         iteration: int,
     ) -> np.ndarray:
         """The controller's clipped action on the voltages ``v``."""
-        obs = Observation(
-            hour=hour,
-            load_multiplier=lam,
-            node_voltages_pu=v,
-            hub_voltages_pu=self.hub_voltages(v),
-            fleet=self.supply.view(),
-            iteration=iteration,
-        )
+        obs = _StepObservation.of(hour, lam, v, self._hub_mean, self.supply.view(), iteration)
         try:
             action = controller.act(obs)
         except V2GError:
@@ -482,6 +475,43 @@ class DaySimulator:
 
         label = name or type(controller).__name__
         return DayResult(self.scenario, label, columns, volts, node_names, summary)
+
+
+class _StepObservation(Observation):
+    """The :class:`Observation` of a control step, whose hub voltages are computed when
+    first read (the same product as :meth:`DaySimulator.hub_voltages`, so the same bits):
+    ``none`` and the fleet-only controllers never read them, and right after a solve the
+    product costs as much as the rest of the step's bookkeeping. Copies made through the
+    dataclass (``dataclasses.replace``) hold every field."""
+
+    @classmethod
+    def of(
+        cls,
+        hour: int,
+        load_multiplier: float,
+        node_voltages_pu: np.ndarray,
+        hub_mean: np.ndarray,
+        fleet: Any,
+        iteration: int,
+    ) -> _StepObservation:
+        obs = object.__new__(cls)
+        fields = obs.__dict__
+        fields["hour"] = hour
+        fields["load_multiplier"] = load_multiplier
+        fields["node_voltages_pu"] = read_only(node_voltages_pu)
+        fields["_hub_mean"] = hub_mean
+        fields["fleet"] = fleet
+        fields["iteration"] = iteration
+        return obs
+
+    def __getattr__(self, name: str) -> Any:
+        # Reached for attributes not in the instance dict: hub_voltages_pu before it is read.
+        fields = self.__dict__
+        if name != "hub_voltages_pu" or "_hub_mean" not in fields:
+            raise AttributeError(name)
+        hub_mean = fields.pop("_hub_mean")
+        fields[name] = read_only(hub_mean @ fields["node_voltages_pu"])
+        return fields[name]
 
 
 #: Per-hour, per-hub arrays the day loop fills, in the order of the hourly.csv columns.

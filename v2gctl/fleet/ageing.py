@@ -182,7 +182,7 @@ class AgeingState:
             moved = np.not_equal(soc_mean, last_soc).ravel().nonzero()[0]
             if 2 * len(moved) < soc_mean.size:  # else the whole formula is cheaper
                 step = last_step.copy()
-                step.reshape(-1)[moved] = _calendar_formula(c, soc_mean.reshape(-1)[moved])
+                step.put(moved, _calendar_formula(c, soc_mean.take(moved)))
                 return step
         return _calendar_formula(c, soc_mean)
 

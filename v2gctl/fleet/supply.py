@@ -512,10 +512,10 @@ class FleetSupply:
         """Day totals (battery side): V2G energy out and in, driving, SOC and SOH."""
         out, into, drive = self._hourly_energy()
         return {
-            "energy_discharged_kwh": round(float(out.sum(axis=0).sum()), 6),
-            "energy_charged_kwh": round(float(into.sum(axis=0).sum()), 6),
-            "driving_energy_kwh": round(float(drive.sum(axis=0).sum()), 6),
-            "overnight_charge_kwh": round(float(self.overnight_kwh.sum()), 6),
+            "energy_discharged_kwh": round(_total(out), 6),
+            "energy_charged_kwh": round(_total(into), 6),
+            "driving_energy_kwh": round(_total(drive), 6),
+            "overnight_charge_kwh": round(float(_add(self.overnight_kwh, None)), 6),
             "start_mean_soc": round(_mean(self.soc_start), 6),
             "end_mean_soc": round(_mean(self.soc), 6),
             "soh_loss": _mean(self.soh_start - self.soh),
@@ -604,4 +604,10 @@ def _masked_mean(x: np.ndarray, mask: np.ndarray, n: np.ndarray) -> np.ndarray:
 
 def _mean(x: np.ndarray) -> float:
     """``float(x.mean())`` (numpy's mean is this sum over this count) without its overhead."""
-    return float(x.sum() / x.size)
+    return float(_add(x, None) / x.size)
+
+
+def _total(per_hour_hub: np.ndarray) -> float:
+    """``float(x.sum(axis=0).sum())``, the hubs' day totals summed, without the Python layer
+    of ``ndarray.sum`` (which is this reduction)."""
+    return float(_add(_add(per_hour_hub, 0), None))

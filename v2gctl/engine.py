@@ -559,12 +559,21 @@ def _voltage_reader(dss: Any) -> Callable[[], np.ndarray]:
     circuit = dss.Circuit
     try:
         fill, check = circuit._lib.Circuit_Get_AllBusVmagPu_GR, circuit._check_for_error
-        read = circuit._api_util.get_float64_gr_array
+        util = circuit._api_util
+        read, (pointer, counts), ffi = util.get_float64_gr_array, util.gr_float64_pointers, util.ffi
     except AttributeError:
         return lambda: np.asarray(circuit.AllBusMagPu(), dtype=float)
+    # A view of the result buffer, kept while the engine keeps the buffer (its address and
+    # length): ``get_float64_gr_array`` wraps it anew on every read, for the same copy.
+    kept: list[Any] = [None, -1, None]
 
     def read_pu() -> np.ndarray:
         check(fill())
-        return read()
+        address, n = pointer[0], counts[0]
+        if counts[3]:  # a matrix (never for voltages): the library's own read shapes it
+            return read()
+        if address != kept[0] or n != kept[1]:
+            kept[:] = address, n, np.frombuffer(ffi.buffer(address, n * 8), dtype=np.float64)
+        return kept[2].copy()
 
     return read_pu

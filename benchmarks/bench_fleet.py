@@ -1,7 +1,8 @@
 """Cost of a day with the EV fleet against the same day without it (target: <= 2x; <= 1.6x
 with ``none`` on several hubs).
 
-Run: ``python benchmarks/bench_fleet.py [--hubs 890] [--days 30] [--controller droop]``.
+Run: ``python benchmarks/bench_fleet.py [--hubs 890] [--days 30] [--none-days 150]
+[--controller droop]``.
 Both days are timed in this one process, interleaved day by day: the same scenario with
 ``--ev-constraints`` (the default fleet, 160 EVs per hub) and ``--no-ev-constraints``. With a
 closed-loop controller the two days may take different numbers of inner iterations (the fleet
@@ -53,6 +54,9 @@ def main() -> None:
     parser.add_argument("--hubs", default="890")
     parser.add_argument("--profile", default="mild")
     parser.add_argument("--days", type=int, default=30)
+    # A `none` day takes milliseconds: more of them keep a loaded machine's noise out of the
+    # median (30 moved the five-hub ratio by +-0.05 between runs).
+    parser.add_argument("--none-days", type=int, default=150)
     parser.add_argument("--controller", default="droop")
     args = parser.parse_args()
     hubs = parse_hub_buses(args.hubs)
@@ -63,7 +67,7 @@ def main() -> None:
     for controller in dict.fromkeys(("none", args.controller)):
         for sim in sims.values():  # warm up
             sim.run(sim.make_controller(controller))
-        timed = interleaved(sims, controller, args.days)
+        timed = interleaved(sims, controller, args.none_days if controller == "none" else args.days)
         (with_fleet, read_fleet, it_fleet), (without, read_plain, it_plain) = (
             timed[True],
             timed[False],

@@ -483,7 +483,7 @@ class FleetSupply:
         if self._sums_for != len(self._log):
             zero = self._no_ev_energy
             v2g = [h.e_v2g for h in self._log]
-            drive = _add(_stacked([h.e_drive for h in self._log], zero), 2)
+            drive = _hub_sums([h.e_drive for h in self._log], zero.shape)
             if all(x is None for x in v2g):  # no V2G all day: np.maximum(-0.0, 0.0) is +0.0
                 self._sums = (np.zeros(drive.shape), np.zeros(drive.shape), drive)
             else:
@@ -592,6 +592,17 @@ def _stacked(hours: list[np.ndarray | None], zero: np.ndarray) -> np.ndarray:
     if not hours:
         return np.zeros((0, *zero.shape))
     return np.array([zero if x is None else x for x in hours])
+
+
+def _hub_sums(hours: list[np.ndarray | None], shape: tuple[int, int]) -> np.ndarray:
+    """Each hour's per-EV array of ``shape`` summed per hub, ``None`` (nothing moved) as
+    +0.0: ``_add(_stacked(hours, zeros), 2)`` (numpy sums each EV row as it sums the
+    stack's) without stacking the day."""
+    sums = np.zeros((len(hours), shape[0]))
+    for hour, x in enumerate(hours):
+        if x is not None:
+            _add(x, 1, out=sums[hour])
+    return sums
 
 
 def _masked_mean(x: np.ndarray, mask: np.ndarray, n: np.ndarray) -> np.ndarray:

@@ -104,7 +104,8 @@ class DayResult:
     controller: str
     #: Column name -> one value per (hour, hub) row, hour-major (or a function giving them).
     columns: dict[str, np.ndarray]
-    #: Hours x nodes, per-unit voltage magnitudes after the control action.
+    #: Hours x nodes, per-unit voltage magnitudes after the control action (the hub voltage
+    #: column is built from it: not to be changed in place).
     voltage_matrix: np.ndarray
     node_names: tuple[str, ...]
     summary: dict[str, Any]
@@ -274,9 +275,8 @@ class DaySimulator:
             except SolveError as exc:
                 raise SolveError(f"hour {hour}: {exc}") from None
             volts[hour] = v
-            if (
-                dispatch is not idle
-            ):  # else the hubs idle: their rows keep the zeros they start with
+            # An idle dispatch leaves the hubs idle: their rows keep the zeros they start with.
+            if dispatch is not idle:
                 setpoints[hour, 0], setpoints[hour, 1] = dispatch.p_kw, dispatch.q_kvar
                 if not engine.hubs_idle:  # else it delivers zeros: the row keeps its zeros
                     grid[hour] = engine.hub_output()
@@ -368,12 +368,7 @@ class DaySimulator:
         return v, action, dispatch, MAX_INNER_ITERATIONS, False
 
     def _request(
-        self,
-        controller: Controller,
-        hour: int,
-        lam: float,
-        v: np.ndarray,
-        iteration: int,
+        self, controller: Controller, hour: int, lam: float, v: np.ndarray, iteration: int
     ) -> np.ndarray:
         """The controller's clipped action on the voltages ``v``."""
         obs = _StepObservation.of(hour, lam, v, self._hub_mean, self.supply.view(), iteration)

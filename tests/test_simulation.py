@@ -95,3 +95,61 @@ def test_a_reused_simulator_gives_a_fresh_simulators_numbers():
     fresh_sim = DaySimulator(scenario)
     fresh = fresh_sim.run(FullOutput(fresh_sim.context()))
     assert np.array_equal(again.voltage_matrix, fresh.voltage_matrix)
+
+
+@pytest.mark.parametrize("ev", [True, False])
+def test_columns_read_after_later_days_are_the_days_own(ev):
+    """A day's columns are assembled when first read, from its own arrays and a copy of the
+    supply's day: reading them after other days ran (another controller, a next day) gives
+    what reading them at once gives, bit for bit; copies and pickles carry them."""
+    import copy
+    import pickle
+
+    scenario = Scenario(hubs=PAPER_FIVE, ev_constraints=ev, participation_noise=0.1, seed=2)
+
+    def columns_at_once(name: str) -> dict:
+        sim = DaySimulator(scenario)
+        return sim.run(sim.make_controller(name), name=name).columns
+
+    sim = DaySimulator(scenario)
+    droop = sim.run(sim.make_controller("droop"), name="droop")
+    none = sim.run(sim.make_controller("none"), name="none")
+    later = list(sim.iter_days(sim.make_controller("none"), 2))
+    assert "columns" not in droop.__dict__  # not built yet
+    for result, name in ((droop, "droop"), (none, "none"), (later[0], "none")):
+        expected = columns_at_once(name)
+        for got in (result.columns, pickle.loads(pickle.dumps(result)).columns):
+            assert list(got) == list(expected)
+            for key, values in expected.items():
+                a, b = np.asarray(got[key]), np.asarray(values)
+                same = a.tolist() == b.tolist() if a.dtype == object else a.tobytes() == b.tobytes()
+                assert a.dtype == b.dtype and a.shape == b.shape and same, key
+    assert copy.deepcopy(none).columns.keys() == none.columns.keys()
+    assert "columns" in sim.run_days(sim.make_controller("none"), 2)[0].__dict__
+
+
+def test_step_observation_hub_voltages_on_first_read():
+    """A control step's hub voltages are computed when first read: the same bits as the
+    simulator's product, read-only, and copies, pickles and replace() carry them."""
+    import dataclasses
+    import pickle
+
+    sim = DaySimulator(Scenario(hubs=PAPER_FIVE, ev_constraints=False))
+    seen = []
+
+    class Recorder(FullOutput):
+        def act(self, observation):
+            seen.append(observation)
+            return super().act(observation)
+
+    sim.run(Recorder(sim.context()))
+    obs = seen[3]
+    assert "hub_voltages_pu" not in obs.__dict__
+    copied = pickle.loads(pickle.dumps(obs))
+    hub_v = obs.hub_voltages_pu
+    assert hub_v.tobytes() == sim.hub_voltages(obs.node_voltages_pu).tobytes()
+    assert not hub_v.flags.writeable
+    assert copied.hub_voltages_pu.tobytes() == hub_v.tobytes()
+    replaced = dataclasses.replace(seen[4], iteration=7)
+    assert replaced.hub_voltages_pu.tobytes() == seen[4].hub_voltages_pu.tobytes()
+    assert replaced.iteration == 7 and "hub_voltages_pu" in replaced.__dict__

@@ -27,7 +27,7 @@ from v2gctl.errors import ConfigError, PluginError, SolveError, V2GError
 from v2gctl.hubs import DEFAULT_P_MAX_KW, DEFAULT_Q_MAX_KVAR, Hub, connect_hubs
 from v2gctl.metrics import day_metrics, metric_node_indices
 from v2gctl.multiday import MAX_DAYS
-from v2gctl.profiles import DayProfile, load_profile
+from v2gctl.profiles import DayProfile, load_profile, read_only
 from v2gctl.resources import resolve_feeder
 from v2gctl.siting import Siting, auto_hub_count, site_hubs
 from v2gctl.supply import HubSupply, make_supply
@@ -95,18 +95,38 @@ class DayResult:
     """One simulated day: tidy hourly rows, the node voltage matrix and the summary.
 
     The tables are built from plain arrays on first access, so that runs which only need the
-    summary (sweeps, training evaluation) do not pay for pandas.
+    summary (sweeps, training evaluation) do not pay for pandas; the simulator also hands
+    its columns over as a function that assembles them when :attr:`columns` is first read
+    (the fleet's per-hour capability, means and stacks are most of an EV day's own cost).
     """
 
     scenario: Scenario
     controller: str
-    #: Column name -> one value per (hour, hub) row, hour-major.
+    #: Column name -> one value per (hour, hub) row, hour-major (or a function giving them).
     columns: dict[str, np.ndarray]
-    #: Hours x nodes, per-unit voltage magnitudes after the control action.
+    #: Hours x nodes, per-unit voltage magnitudes after the control action (the hub voltage
+    #: column is built from it: not to be changed in place).
     voltage_matrix: np.ndarray
     node_names: tuple[str, ...]
     summary: dict[str, Any]
     meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if callable(self.columns):  # assembled on first access (see __getattr__)
+            self.__dict__["_build_columns"] = self.__dict__.pop("columns")
+
+    def __getattr__(self, name: str) -> Any:
+        # Only reached for attributes not in the instance dict: ``columns`` before it is built.
+        build = self.__dict__.get("_build_columns") if name == "columns" else None
+        if build is None:
+            raise AttributeError(name)
+        columns = self.__dict__["columns"] = build()
+        del self.__dict__["_build_columns"]
+        return columns
+
+    def __getstate__(self) -> dict[str, Any]:  # copies and pickles hold the columns built
+        self.columns  # noqa: B018 - builds them
+        return self.__dict__
 
     @functools.cached_property
     def hourly(self) -> pd.DataFrame:
@@ -226,11 +246,11 @@ class DaySimulator:
         zeros = np.zeros(n_hubs)
         n_hours = len(profile.load_multiplier)
         volts = np.zeros((n_hours, len(engine.node_names)))
-        # One write per hour and array: (a_P, a_Q), (P_set, Q_set), (P_grid, Q_grid), V_hub.
+        # One write per hour and array: (a_P, a_Q), (P_set, Q_set), (P_grid, Q_grid); the hub
+        # voltages follow from ``volts`` when the columns are read.
         actions = np.zeros((n_hours, n_hubs, 2))
         setpoints = np.zeros((n_hours, 2, n_hubs))
         grid = np.zeros((n_hours, n_hubs, 2))
-        hub_v = np.zeros((n_hours, n_hubs))
         iterations = np.zeros(n_hours, dtype=int)
         settled = np.ones(n_hours, dtype=bool)
         idle = supply.limit(zeros, zeros)
@@ -250,16 +270,16 @@ class DaySimulator:
                 v = engine.solve()
                 if active:
                     v, actions[hour], dispatch, iterations[hour], settled[hour] = (
-                        self._control_hour(controller, hour, lam, v)
+                        self._control_hour(controller, hour, lam, v, idle)
                     )
             except SolveError as exc:
                 raise SolveError(f"hour {hour}: {exc}") from None
             volts[hour] = v
-            if active:  # else the hubs idle: their rows keep the zeros they start with
+            # An idle dispatch leaves the hubs idle: their rows keep the zeros they start with.
+            if dispatch is not idle:
                 setpoints[hour, 0], setpoints[hour, 1] = dispatch.p_kw, dispatch.q_kvar
                 if not engine.hubs_idle:  # else it delivers zeros: the row keeps its zeros
                     grid[hour] = engine.hub_output()
-            np.matmul(self._hub_mean, v, out=hub_v[hour])
             supply.commit(dispatch, 1.0)
             if progress:
                 progress(hour)
@@ -270,11 +290,9 @@ class DaySimulator:
             "q_set_kvar": setpoints[:, 1],
             "p_grid_kw": grid[:, :, 0],
             "q_grid_kvar": grid[:, :, 1],
-            "hub_voltage_pu": hub_v,
             "p_req_kw": actions[:, :, 0] * self.p_max,
             "q_req_kvar": actions[:, :, 1] * self.q_max,
         }
-        per_hub.update(supply.hourly_columns())
         if profile is not self.profile:  # the hours as they happened, not as forecast
             per_hub["load_multiplier"] = np.repeat(profile.load_multiplier[:, None], n_hubs, 1)
             per_hub["participation"] = np.repeat(profile.participation[:, None], n_hubs, 1)
@@ -282,7 +300,11 @@ class DaySimulator:
 
     def run_days(self, controller: Controller, days: int, *, name: str = "") -> list[DayResult]:
         """``days`` consecutive days on one fleet, as a list (see :meth:`iter_days`)."""
-        return list(self.iter_days(controller, days, name=name))
+        results = []
+        for result in self.iter_days(controller, days, name=name):
+            result.columns  # noqa: B018 - built now: the list keeps each day's table, not its fleet
+            results.append(result)
+        return results
 
     def iter_days(
         self, controller: Controller, days: int, *, name: str = ""
@@ -303,13 +325,27 @@ class DaySimulator:
             yield result
 
     def _control_hour(
-        self, controller: Controller, hour: int, lam: float, v_idle: np.ndarray
+        self,
+        controller: Controller,
+        hour: int,
+        lam: float,
+        v_idle: np.ndarray,
+        idle: Any,
     ) -> tuple[np.ndarray, np.ndarray, Any, int, bool]:
-        """One control step; for closed-loop controllers, iterate to the fixed point."""
+        """One control step; for closed-loop controllers, iterate to the fixed point.
+
+        ``idle`` is the supply's dispatch of a request of nothing (the hubs are idle at
+        ``v_idle``).
+        """
         if not getattr(controller, "closed_loop", False):
             # Open loop: one undamped step from idle, 0 + 1 * (wanted - 0) == wanted, except
             # that the sum turned -0.0 into 0.0, as ``+ 0.0`` does.
             action = self._request(controller, hour, lam, v_idle, 0) + _ZERO
+            if not np.count_nonzero(action):
+                # Nothing asked: +0.0 requests, which every supply limits to the idle dispatch
+                # (as it does in the hours outside the window), and the idle hubs keep the
+                # voltages of the idle solve (the engine would return them unsolved).
+                return v_idle, action, idle, 1, True
             dispatch, v = self._dispatch(action)
             return v, action, dispatch, 1, True
         v = v_idle
@@ -335,14 +371,7 @@ class DaySimulator:
         self, controller: Controller, hour: int, lam: float, v: np.ndarray, iteration: int
     ) -> np.ndarray:
         """The controller's clipped action on the voltages ``v``."""
-        obs = Observation(
-            hour=hour,
-            load_multiplier=lam,
-            node_voltages_pu=v,
-            hub_voltages_pu=self.hub_voltages(v),
-            fleet=self.supply.view(),
-            iteration=iteration,
-        )
+        obs = _StepObservation.of(hour, lam, v, self._hub_mean, self.supply.view(), iteration)
         try:
             action = controller.act(obs)
         except V2GError:
@@ -365,6 +394,14 @@ class DaySimulator:
         dispatch = self.supply.limit(request[:, 0], request[:, 1])
         self.engine.set_hub_setpoints(dispatch.p_kw, dispatch.q_kvar)
         return dispatch, self.engine.solve()
+
+    def _recorded_hub_voltages(self, volts: np.ndarray) -> np.ndarray:
+        """Each hour's hub voltages (hours x hubs) from its node voltages, row by row as
+        :meth:`hub_voltages` computes a controller's (the same product, so the same bits)."""
+        hub_v = np.empty((len(volts), len(self.hubs)))
+        for hour, v in enumerate(volts):
+            np.matmul(self._hub_mean, v, out=hub_v[hour])
+        return hub_v
 
     @functools.cached_property
     def _scenario_columns(self) -> dict[str, np.ndarray]:
@@ -393,28 +430,18 @@ class DaySimulator:
         settled: np.ndarray,
         volts: np.ndarray,
     ) -> DayResult:
+        """The day's summary now, its columns when first read (from arrays nothing changes
+        after the day: the day's own, and the supply's day as it ended)."""
         node_names = self.engine.node_names
         n_hubs = len(self.hubs)
-        columns: dict[str, Any] = dict(self._scenario_columns)
-        for key in ("load_multiplier", "participation"):
-            if key in per_hub:
-                columns[key] = per_hub.pop(key).reshape(-1)
-        for key in _COLUMN_ORDER:
-            if key in per_hub:
-                columns[key] = per_hub[key].reshape(-1)
-        for key, values in per_hub.items():
-            columns.setdefault(key, values.reshape(-1))
-        columns["inner_iterations"] = _per_row(iterations, n_hubs)
-        columns["inner_converged"] = _per_row(settled, n_hubs)
         metric_v, metric_names = volts, node_names
         if self.scenario.metric_nodes != "all":
             chosen = self._metric_nodes
             metric_v, metric_names = volts[:, chosen], tuple(node_names[i] for i in chosen)
         hourly, summary = day_metrics(metric_v, metric_names)
-        for key, values in hourly.items():
-            columns[key] = _per_row(values, n_hubs)
         summary["metric_nodes"] = self.scenario.metric_nodes
         summary.update(self.supply.summary())
+        supply_columns = self.supply.deferred_columns()  # after the summary's sums
         grid_p = per_hub["p_grid_kw"]
         # np.maximum(x, 0.0) is np.clip(x, 0, None) (-0.0 -> 0.0 included), but cheaper.
         summary["grid_energy_injected_kwh"] = round(float(_add(np.maximum(grid_p, 0.0), None)), 6)
@@ -422,8 +449,64 @@ class DaySimulator:
         summary["unsettled_hours"] = len(settled) - int(np.count_nonzero(settled))
         summary["load_noise"] = self.scenario.load_noise
         summary["participation_noise"] = self.scenario.participation_noise
+        scenario_columns = self._scenario_columns
+
+        def columns() -> dict[str, np.ndarray]:
+            per_hub["hub_voltage_pu"] = self._recorded_hub_voltages(volts)
+            out: dict[str, Any] = dict(scenario_columns)
+            for key in ("load_multiplier", "participation"):
+                if key in per_hub:
+                    out[key] = per_hub.pop(key).reshape(-1)
+            for key in _COLUMN_ORDER:
+                if key in per_hub:
+                    out[key] = per_hub[key].reshape(-1)
+            for key, values in supply_columns().items():
+                out.setdefault(key, values.reshape(-1))
+            out["inner_iterations"] = _per_row(iterations, n_hubs)
+            out["inner_converged"] = _per_row(settled, n_hubs)
+            for key, values in hourly.items():
+                out[key] = _per_row(values, n_hubs)
+            return out
+
         label = name or type(controller).__name__
         return DayResult(self.scenario, label, columns, volts, node_names, summary)
+
+
+class _StepObservation(Observation):
+    """The :class:`Observation` of a control step, whose hub voltages are computed when
+    first read (the same product as :meth:`DaySimulator.hub_voltages`, so the same bits):
+    ``none`` and the fleet-only controllers never read them, and right after a solve the
+    product costs as much as the rest of the step's bookkeeping. Copies made through the
+    dataclass (``dataclasses.replace``) hold every field."""
+
+    @classmethod
+    def of(
+        cls,
+        hour: int,
+        load_multiplier: float,
+        node_voltages_pu: np.ndarray,
+        hub_mean: np.ndarray,
+        fleet: Any,
+        iteration: int,
+    ) -> _StepObservation:
+        obs = object.__new__(cls)
+        fields = obs.__dict__
+        fields["hour"] = hour
+        fields["load_multiplier"] = load_multiplier
+        fields["node_voltages_pu"] = read_only(node_voltages_pu)
+        fields["_hub_mean"] = hub_mean
+        fields["fleet"] = fleet
+        fields["iteration"] = iteration
+        return obs
+
+    def __getattr__(self, name: str) -> Any:
+        # Reached for attributes not in the instance dict: hub_voltages_pu before it is read.
+        fields = self.__dict__
+        if name != "hub_voltages_pu" or "_hub_mean" not in fields:
+            raise AttributeError(name)
+        hub_mean = fields.pop("_hub_mean")
+        fields[name] = read_only(hub_mean @ fields["node_voltages_pu"])
+        return fields[name]
 
 
 #: Per-hour, per-hub arrays the day loop fills, in the order of the hourly.csv columns.

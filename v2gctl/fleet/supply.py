@@ -12,6 +12,7 @@ State lives in arrays of shape ``(n_hubs, evs_per_hub)``.
 from __future__ import annotations
 
 import copy
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -419,6 +420,11 @@ class FleetSupply:
             "fleet_mean_soh": _add(soh[1:], 2) / n_ev,
         }
 
+    def deferred_columns(self) -> Callable[[], dict[str, np.ndarray]]:
+        """:meth:`hourly_columns` of the day so far, from a copy of the fleet as it is (a few
+        attribute copies: see :meth:`__deepcopy__`), computed when called."""
+        return copy.deepcopy(self).hourly_columns
+
     def _hourly_avail(self, soc: np.ndarray, soh: np.ndarray, plugged: np.ndarray) -> np.ndarray:
         """Per hour ``[discharge, charge]`` capability of each hub, shape ``(hours, 2, n_hubs)``.
 
@@ -477,7 +483,7 @@ class FleetSupply:
         if self._sums_for != len(self._log):
             zero = self._no_ev_energy
             v2g = [h.e_v2g for h in self._log]
-            drive = _add(_stacked([h.e_drive for h in self._log], zero), 2)
+            drive = _hub_sums([h.e_drive for h in self._log], zero.shape)
             if all(x is None for x in v2g):  # no V2G all day: np.maximum(-0.0, 0.0) is +0.0
                 self._sums = (np.zeros(drive.shape), np.zeros(drive.shape), drive)
             else:
@@ -506,10 +512,10 @@ class FleetSupply:
         """Day totals (battery side): V2G energy out and in, driving, SOC and SOH."""
         out, into, drive = self._hourly_energy()
         return {
-            "energy_discharged_kwh": round(float(out.sum(axis=0).sum()), 6),
-            "energy_charged_kwh": round(float(into.sum(axis=0).sum()), 6),
-            "driving_energy_kwh": round(float(drive.sum(axis=0).sum()), 6),
-            "overnight_charge_kwh": round(float(self.overnight_kwh.sum()), 6),
+            "energy_discharged_kwh": round(_total(out), 6),
+            "energy_charged_kwh": round(_total(into), 6),
+            "driving_energy_kwh": round(_total(drive), 6),
+            "overnight_charge_kwh": round(float(_add(self.overnight_kwh, None)), 6),
             "start_mean_soc": round(_mean(self.soc_start), 6),
             "end_mean_soc": round(_mean(self.soc), 6),
             "soh_loss": _mean(self.soh_start - self.soh),
@@ -588,6 +594,17 @@ def _stacked(hours: list[np.ndarray | None], zero: np.ndarray) -> np.ndarray:
     return np.array([zero if x is None else x for x in hours])
 
 
+def _hub_sums(hours: list[np.ndarray | None], shape: tuple[int, int]) -> np.ndarray:
+    """Each hour's per-EV array of ``shape`` summed per hub, ``None`` (nothing moved) as
+    +0.0: ``_add(_stacked(hours, zeros), 2)`` (numpy sums each EV row as it sums the
+    stack's) without stacking the day."""
+    sums = np.zeros((len(hours), shape[0]))
+    for hour, x in enumerate(hours):
+        if x is not None:
+            _add(x, 1, out=sums[hour])
+    return sums
+
+
 def _masked_mean(x: np.ndarray, mask: np.ndarray, n: np.ndarray) -> np.ndarray:
     total = _add(x * mask, -1)
     if n.all():  # every hub has EVs plugged in: no 0 / 0 to skip
@@ -598,4 +615,10 @@ def _masked_mean(x: np.ndarray, mask: np.ndarray, n: np.ndarray) -> np.ndarray:
 
 def _mean(x: np.ndarray) -> float:
     """``float(x.mean())`` (numpy's mean is this sum over this count) without its overhead."""
-    return float(x.sum() / x.size)
+    return float(_add(x, None) / x.size)
+
+
+def _total(per_hour_hub: np.ndarray) -> float:
+    """``float(x.sum(axis=0).sum())``, the hubs' day totals summed, without the Python layer
+    of ``ndarray.sum`` (which is this reduction)."""
+    return float(_add(_add(per_hour_hub, 0), None))

@@ -126,6 +126,9 @@ def test_columns_read_after_later_days_are_the_days_own(ev):
                 assert a.dtype == b.dtype and a.shape == b.shape and same, key
     assert copy.deepcopy(none).columns.keys() == none.columns.keys()
     assert "columns" in sim.run_days(sim.make_controller("none"), 2)[0].__dict__
+    fresh = sim.run(sim.make_controller("none"), name="none")
+    with pytest.raises(ValueError, match="read-only"):  # the hub voltages are built from it
+        fresh.voltage_matrix[0, 0] = 0.5
 
 
 def test_step_observation_hub_voltages_on_first_read():

@@ -104,8 +104,8 @@ class DayResult:
     controller: str
     #: Column name -> one value per (hour, hub) row, hour-major (or a function giving them).
     columns: dict[str, np.ndarray]
-    #: Hours x nodes, per-unit voltage magnitudes after the control action (the hub voltage
-    #: column is built from it: not to be changed in place).
+    #: Hours x nodes, per-unit voltage magnitudes after the control action (read-only: the
+    #: hub voltage column is built from it when the columns are first read).
     voltage_matrix: np.ndarray
     node_names: tuple[str, ...]
     summary: dict[str, Any]
@@ -469,6 +469,7 @@ class DaySimulator:
             return out
 
         label = name or type(controller).__name__
+        volts.flags.writeable = False  # the hub voltage column is built from it when read
         return DayResult(self.scenario, label, columns, volts, node_names, summary)
 
 

@@ -70,6 +70,17 @@ def aggressive_five_hub_compare(tmp_path_factory):
     return comparison, folder
 
 
+@pytest.fixture(scope="session")
+def paper_none_droop_comparisons():
+    """``reproduction.run_all(["none", "droop"])``: the paper's four scenarios (hub 890 or five
+    hubs, mild or aggressive) with ``none`` and ``droop``, EV constraints off and on. Computed
+    once per session: the reproduction record's test renders it three times and the report
+    tests save its five-hub mild comparison (the same days, so the same rows)."""
+    from v2gctl import reproduction
+
+    return reproduction.run_all(["none", "droop"])
+
+
 @pytest.fixture
 def train_twice(tmp_path):
     """Run ``v2gctl ARGS --output tmp/a`` and ``tmp/b``; return both actors' state dicts (the

@@ -11,7 +11,7 @@ import pytest
 from click.testing import CliRunner
 
 from v2gctl.cli import main
-from v2gctl.comparison import run_comparison, save_comparison
+from v2gctl.comparison import save_comparison
 from v2gctl.errors import ConfigError
 from v2gctl.hubs import PAPER_FIVE_HUBS
 from v2gctl.report import build_report, read_monitor
@@ -19,10 +19,14 @@ from v2gctl.simulation import Scenario
 
 
 @pytest.fixture(scope="module")
-def five_hub_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def five_hub_run(tmp_path_factory: pytest.TempPathFactory, paper_none_droop_comparisons) -> Path:
+    """``compare --hubs 890,844,832,830,860 --controllers none,droop`` (mild), saved: the
+    reproduction record's Table II mild comparison, which is that very run."""
     folder = tmp_path_factory.mktemp("compare")
-    scenario = Scenario(profile="mild", hubs=PAPER_FIVE_HUBS)
-    save_comparison(run_comparison(scenario, ["none", "droop"]), folder)
+    comparison = paper_none_droop_comparisons["II", "mild"]
+    assert comparison.scenario == Scenario(profile="mild", hubs=PAPER_FIVE_HUBS)
+    assert [r.controller for r in comparison.rows] == ["none", "droop"] * 2
+    save_comparison(comparison, folder)
     return folder
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import pytest
@@ -11,7 +12,21 @@ from v2gctl.paper import PAPER_ROWS
 
 
 @pytest.mark.slow
-def test_record_holds_every_paper_row_and_the_calibration(tmp_path: Path) -> None:
+def test_record_holds_every_paper_row_and_the_calibration(
+    tmp_path: Path, monkeypatch, paper_none_droop_comparisons
+) -> None:
+    # The three runs below render the same days: they are computed once (the session's
+    # comparisons, and the generator-model evidence once), and each run renders and checks
+    # them anew. That the days come out the same in every process is what the published
+    # record's test checks.
+    def run_all(controllers):
+        assert controllers == ["none", "droop"]
+        return paper_none_droop_comparisons
+
+    monkeypatch.setattr(reproduction, "run_all", run_all)
+    monkeypatch.setattr(
+        reproduction, "_vminpu_evidence", functools.cache(reproduction._vminpu_evidence)
+    )
     out = tmp_path / "reproduction.md"
     assert reproduction.main(["--output", str(out), "--controllers", "none,droop"]) == 0
     text = out.read_text(encoding="utf-8")

@@ -263,7 +263,7 @@ def day_policy_one_hub() -> list[str]:
         lines.append(f"| {profile} | {_seeds(d)} | {_seeds(sac)} | {_seeds(droop)} |")
     d, sac, droop = rows["mild"]
     fewer = [b - a for a, b in zip(d, droop, strict=True)]
-    oracle = hours("mild", "oracle")[0]
+    oracle = table.hours_over_seeds(ONE, "mild", "oracle", {}, [0])[0]  # only seed 0 is quoted
     noisy_day = sum(hours("mild", "sac", day, 0.05)) / 5
     noisy_droop = sum(hours("mild", "droop", noise=0.05)) / 5
     unseen = table.UNSEEN

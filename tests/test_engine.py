@@ -217,6 +217,30 @@ def test_voltages_read_from_the_buffer_equal_the_public_call(ieee34_master):
     assert np.array_equal(v, np.asarray(engine._dss.Circuit.AllBusMagPu(), dtype=float))
 
 
+def test_each_read_of_the_kept_buffer_view_is_its_own_current_copy(ieee34_master):
+    """The reader keeps a view of the library's result buffer while its address and length
+    stay: every read must still be the voltages of that solve (after other solves, hubs
+    added, a recompile, another engine's reads), and a copy the caller may keep."""
+    engine, other = FeederEngine(ieee34_master), FeederEngine(ieee34_master)
+    public = engine._dss.Circuit.AllBusMagPu
+    reads = []
+    for step, lam in enumerate((0.5, 2.0, 3.5)):
+        engine.set_load_multiplier(lam)
+        other.set_load_multiplier(4.0 - lam)
+        other.solve()
+        if step == 1:
+            engine.add_hubs(["890"])
+        if step == 2:
+            engine.recompile()
+            engine.set_load_multiplier(lam)
+        v = engine.solve()
+        assert np.array_equal(v, np.asarray(public(), dtype=float)), lam
+        reads.append((v, v.copy()))
+        v[:] = -1.0  # the caller's copy: the next read must not see it
+    for kept, at_read in reads[:-1]:
+        assert kept.min() == -1.0 and at_read.min() > 0.0
+
+
 def test_a_collected_engines_context_is_reused_with_identical_answers(
     ieee34_master, ieee34mod2_master, monkeypatch
 ):

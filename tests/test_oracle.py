@@ -232,3 +232,42 @@ def test_the_no_ev_oracle_reuses_the_hours_mpc_solved(monkeypatch):
     assert len(calls) - shared >= 10  # of 34 here: the 14 hours it fixes
     for key in ("violation_hours", "mean", "min", "max"):
         assert round(after_mpc[key], 4) == round(alone[key], 4)
+
+
+def test_a_priced_hour_spends_the_cheaper_hub_first(engine):
+    """Stage 2 weighs each hub's kWh by its price (EV days): the same least violation, and
+    the expensive hub gives no more than the same hour unpriced, the cheap one no less."""
+    engine.set_load_multiplier(1.6)
+    cap = np.maximum(1.05, solve_at(engine, np.zeros(4)))
+    ev = {"s_cap": np.full(2, 700.0), "eta": 0.96, "apparent": True}
+    lim = HourLimits(np.zeros(2), np.full(2, 500.0), np.full(2, 400.0), **ev)
+    plain = solve_hour(engine, lim, 0.9503, cap)
+    battery = lambda sol: np.hypot(sol.x[:2], sol.x[2:])  # noqa: E731
+    for expensive in (0, 1):
+        price = np.ones(2)
+        price[expensive] = 20.0
+        priced = HourLimits(lim.p_lo, lim.p_hi, lim.q_max, **ev, price=price)
+        sol = solve_hour(engine, priced, 0.9503, cap)
+        assert sol.violation <= plain.violation + 1e-6
+        assert battery(sol)[expensive] <= battery(plain)[expensive] + 1e-3
+        assert battery(sol)[1 - expensive] >= battery(plain)[1 - expensive] - 1e-3
+        assert sol.cost == pytest.approx(price @ battery(sol) / 0.96)
+
+
+def test_scarcity_prices_the_hubs_by_the_energy_they_have_left():
+    """A hub whose EVs could serve every asking hour at full rating costs 1; the less energy
+    a hub holds against what is asked, the more its kWh cost; no hour asking, no price."""
+    from types import SimpleNamespace
+
+    from v2gctl.fleet.config import FleetConfig
+    from v2gctl.optimal.plan import MAX_PRICE, scarcity_price
+
+    cfg = FleetConfig()
+    view = SimpleNamespace(mean_soc=np.array([0.9, 0.5, 0.3, 0.2, 0.1]))
+    rating = np.full(5, 500.0), np.full(5, 400.0)
+    price = scarcity_price(cfg, view, *rating, asking=8)
+    assert np.all(np.diff(price) >= 0) and price[1] > price[0]
+    assert price[-1] == MAX_PRICE  # nothing left above soc_min
+    assert np.all(scarcity_price(cfg, view, *rating, asking=1)[:3] == 1.0)
+    full = scarcity_price(cfg, view, *rating, asking=30)
+    assert full[0] / full[1] == pytest.approx((0.5 - 0.2) / (0.9 - 0.2))

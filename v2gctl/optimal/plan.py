@@ -37,6 +37,7 @@ reference that no controller in this package beats, not a proven global optimum.
 from __future__ import annotations
 
 import copy
+import os
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -73,6 +74,9 @@ MAXIMISE = 2.0
 CHARGE_STEPS = 6
 #: Hour solutions a planner remembers before it starts again (each a few setpoints).
 SOLVED_ENTRIES = 50_000
+#: EV days: solve the hours to convergence with each hub's kWh at its scarcity price
+#: (:func:`scarcity_price`); False: the SLP's capped rule, unpriced.
+SCARCITY = os.environ.get("V2G_SCARCITY", "1") == "1"
 #: ``table``: fewest violation hours, then the highest hourly-mean minimum, then the least
 #: energy; ``hours``: fewest violation hours, then the least energy.
 OBJECTIVES = ("table", "hours")
@@ -111,8 +115,12 @@ class DayPlan:
         return (int(np.sum(means < threshold)), worst, self.cost_kwh)
 
 
-def hour_limits(supply: HubSupply, p_max: np.ndarray, q_max: np.ndarray) -> HourLimits:
-    """The hub limits and energy cost this hour, read from the supply."""
+def hour_limits(
+    supply: HubSupply, p_max: np.ndarray, q_max: np.ndarray, asking: int = 0
+) -> HourLimits:
+    """The hub limits and energy cost this hour, read from the supply; with ``asking``
+    (the hours after this one that will ask the hubs for energy) each hub's kWh at its
+    :func:`scarcity_price`."""
     view = supply.view()
     if view is None:
         return HourLimits(-p_max, p_max, q_max)
@@ -122,9 +130,42 @@ def hour_limits(supply: HubSupply, p_max: np.ndarray, q_max: np.ndarray) -> Hour
     if cfg is None:  # an unknown fleet model: its discharge capability bounds P
         return HourLimits(zero, np.minimum(p_max, avail), q_max)
     eta = float(cfg.discharge_efficiency)
+    price = scarcity_price(cfg, view, p_max, q_max, asking) if asking else None
     if cfg.reactive_power == "battery":
-        return HourLimits(zero, p_max, q_max, s_cap=eta * avail, eta=eta, apparent=True)
-    return HourLimits(zero, np.minimum(p_max, eta * avail), q_max, eta=eta)
+        return HourLimits(
+            zero, p_max, q_max, s_cap=eta * avail, eta=eta, apparent=True, price=price
+        )
+    return HourLimits(zero, np.minimum(p_max, eta * avail), q_max, eta=eta, price=price)
+
+
+#: The most a hub's kWh may cost against a hub with energy to spare (keeps the LP scaled).
+MAX_PRICE = 100.0
+
+
+def scarcity_price(
+    cfg: Any, view: FleetView, p_max: np.ndarray, q_max: np.ndarray, asking: int
+) -> np.ndarray:
+    """What a battery kWh of each hub is worth this hour: what the ``asking`` later hours
+    could draw from it (its rating, battery side, every hour) over the energy its EVs still
+    hold above the V2G floor, at least 1.
+
+    Why: the hubs' effect on the feeder mean differs (844 and 860 lift it most per kW), so
+    the least-energy hour takes them first; their EVs then run low (and their capability with
+    them) while 890's keep theirs, and a later hour that needs 844 cannot be fixed. Energy
+    used now is energy missing later, and it is missed most where it is scarce against what
+    the rest of the day will ask: a hub that could serve every later hour at full rating is
+    not scarce (price 1); one whose store covers a third of that costs three times as much,
+    so the hour spends the hubs with energy to spare first. The store is read from the fleet
+    mean SOC (capacity times SOC above ``soc_min``, new packs): an estimate, not the packs'
+    exact integral, which only ranks the hubs.
+    """
+    left = (
+        cfg.evs_per_hub
+        * cfg.capacity_kwh
+        * np.maximum(np.asarray(view.mean_soc) - cfg.soc_min, 0.0)
+    )
+    ask = asking * np.hypot(p_max, q_max) / float(cfg.discharge_efficiency)
+    return np.clip(ask / np.maximum(left, ask / MAX_PRICE), 1.0, MAX_PRICE)
 
 
 def _inside(limits: HourLimits, x: np.ndarray) -> np.ndarray:
@@ -143,8 +184,9 @@ def _inside(limits: HourLimits, x: np.ndarray) -> np.ndarray:
 def _limits_key(limits: HourLimits) -> tuple:
     """The hour's limits as a hashable key (exact: the same bytes, the same SLP)."""
     s_cap = None if limits.s_cap is None else limits.s_cap.tobytes()
+    price = None if limits.price is None else limits.price.tobytes()
     arrays = (limits.p_lo, limits.p_hi, limits.q_max)
-    return (*(a.tobytes() for a in arrays), s_cap, limits.eta, limits.apparent)
+    return (*(a.tobytes() for a in arrays), s_cap, limits.eta, limits.apparent, price)
 
 
 @dataclass
@@ -232,6 +274,8 @@ class DayPlanner:
         solved: the hour solutions found on ``engine`` (share one between planners on the
             same engine, as :meth:`solve` keys them by everything the SLP reads; a new one by
             default).
+        scarcity: EV days: solve the hours to convergence with each hub's kWh at its
+            :func:`scarcity_price` (else by the SLP's capped rule, unpriced).
     """
 
     def __init__(
@@ -254,8 +298,10 @@ class DayPlanner:
         protect_fixed: bool = False,
         sensitivities: SensitivityCache | None = None,
         solved: dict[tuple, np.ndarray] | None = None,
+        scarcity: bool = SCARCITY,
     ) -> None:
         self.engine = engine
+        self.scarcity = scarcity
         self.p_max, self.q_max = np.asarray(p_max, float), np.asarray(q_max, float)
         self.make_supply = make_supply
         self.threshold, self.target, self.v_max = threshold, threshold + margin, v_max
@@ -294,6 +340,15 @@ class DayPlanner:
             (float(lam), float(part))
             for lam, part in zip(profile.load_multiplier, profile.participation, strict=True)
         ]
+
+    def _asking_after(self, hour: int) -> int:
+        """The active hours after ``hour`` whose idle mean is short of the threshold: the
+        hours that will ask the hubs for energy (:func:`scarcity_price`)."""
+        return sum(
+            1
+            for h in self.active
+            if h > hour and mean(self.idle_voltages(h)) < self.threshold + FIXED_SLACK
+        )
 
     def idle_voltages(self, hour: int) -> np.ndarray:
         lam = float(self.profile.load_multiplier[hour])
@@ -397,7 +452,8 @@ class DayPlanner:
                     if self.charge_hours and view is not None and self._in_band(hour, floor):
                         x = self.charge(hour, supply, floor)
                     else:
-                        limits = hour_limits(supply, self.p_max, self.q_max)
+                        asking = self._asking_after(hour) if self.scarcity else 0
+                        limits = hour_limits(supply, self.p_max, self.q_max, asking)
                         x = self.solve(hour, limits, targets[hour])
                 dispatch = supply.limit(x[:n], x[n:])
                 x = np.concatenate([dispatch.p_kw, dispatch.q_kvar])
@@ -464,8 +520,9 @@ class DayPlanner:
         the losing plan's own level is left short).
         """
         coupled = self.make_supply().view() is not None
-        # Coupled hours keep the SLP's capped rule (``solve_hour(converge=False)`` says why).
-        self._converge = not coupled
+        # Coupled hours are solved to convergence at scarcity prices, or by the SLP's capped
+        # rule (``solve_hour(converge=False)`` says why).
+        self._converge = self.scarcity or not coupled
         self._rival = rival
         plan = self._plan_coupled() if coupled else self._plan_independent()
         plan.simulations = self.simulations

@@ -61,6 +61,10 @@ class HourLimits:
     #: True: the cost is ``hypot(P, Q) / eta`` (vars cost battery power, the paper's model);
     #: False: ``|P| / eta`` (plus a tiny weight on |Q|).
     apparent: bool = False
+    #: What a battery kWh of each hub is worth (``None``: every hub's kWh alike). A planner
+    #: prices the hubs whose energy later hours need higher (:func:`~v2gctl.optimal.plan.
+    #: scarcity_price`), so the hour spends the kWh that are spare first.
+    price: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -70,11 +74,19 @@ class HourLimits:
         return np.concatenate([self.p_lo, -self.q_max]), np.concatenate([self.p_hi, self.q_max])
 
     def cost(self, x: np.ndarray) -> float:
-        """Battery energy (kWh for one hour) of setpoints ``x``."""
+        """Battery energy (kWh for one hour) of setpoints ``x``, each hub's at its price."""
         p, q = x[: self.n], x[self.n :]
+        if self.price is not None:
+            return float(self.price @ self.hub_cost(p, q))
         if self.apparent:
             return float(np.hypot(p, q).sum() / self.eta)
         return float(np.abs(p).sum() / self.eta + FREE_Q_WEIGHT * np.abs(q).sum())
+
+    def hub_cost(self, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Each hub's battery energy (kWh for one hour), unpriced."""
+        if self.apparent:
+            return np.hypot(p, q) / self.eta
+        return np.abs(p) / self.eta + FREE_Q_WEIGHT * np.abs(q)
 
 
 @dataclass(frozen=True)
@@ -279,6 +291,7 @@ class HourLP:
     def __init__(self, limits: HourLimits) -> None:
         self.n, self.m = limits.n, 2 * limits.n
         n, m = self.n, self.m
+        self.price = 1.0 if limits.price is None else limits.price  # stage 2's weights
         h = _highs()
         lo, hi = limits.box()
         n_cols = m + 1 + n
@@ -384,7 +397,7 @@ class HourLP:
                 cost[m] = 1.0
                 cost[m + 1 + n :] = 1.0
             else:
-                cost[m + 1 : m + 1 + n] = 1.0
+                cost[m + 1 : m + 1 + n] = self.price
             h.changeColsCost(n_cols, np.arange(n_cols, dtype=np.int32), cost)
             # Cold: after rows are deleted and added, HiGHS's hot start reported a stale
             # point optimal (tests/test_oracle_solver.py found one at 1.5e-5 pu above the

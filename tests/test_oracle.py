@@ -175,21 +175,29 @@ def test_the_losing_plan_stops_short_and_the_oracle_keeps_the_same_plan(fresh_pl
     assert short.simulations < full.simulations
 
 
-def test_hours_a_fleet_couples_keep_the_capped_slp(monkeypatch):
-    """The planner solves an EV day's hours by the capped SLP rule (``converge=False``: the
-    converged least-energy hour made the greedy day plan worse) and a day without a fleet
-    to convergence."""
+def test_ev_hours_converge_at_scarcity_prices_or_keep_the_capped_slp(monkeypatch, fresh_planner):
+    """An EV day's hours are solved to convergence with the hubs priced by scarcity, or
+    (``scarcity=False``) by the capped SLP rule unpriced; a day without a fleet converges,
+    unpriced (every hub's kWh costs the same there)."""
     from v2gctl.optimal import plan as plan_module
 
     seen = []
     real = plan_module.solve_hour
-    monkeypatch.setattr(
-        plan_module, "solve_hour", lambda *a, **k: seen.append(k["converge"]) or real(*a, **k)
-    )
-    for ev in (True, False):
+
+    def spy(engine, limits, *a, **k):
+        seen.append((k["converge"], limits.price is not None))
+        return real(engine, limits, *a, **k)
+
+    monkeypatch.setattr(plan_module, "solve_hour", spy)
+    ev_day = DaySimulator(Scenario(profile="mild", ev_constraints=True))
+    for scarcity, rule in ((True, (True, True)), (False, (False, False))):
         seen.clear()
-        DaySimulator(Scenario(profile="mild", ev_constraints=ev)).make_controller("oracle").reset()
-        assert seen and set(seen) == {not ev}
+        fresh_planner(ev_day, scarcity=scarcity).plan()
+        assert rule in seen and {c for c, _ in seen} == {rule[0]}
+        assert scarcity or not any(priced for _, priced in seen)
+    seen.clear()
+    DaySimulator(Scenario(profile="mild", ev_constraints=False)).make_controller("oracle").reset()
+    assert seen and set(seen) == {(True, False)}
 
 
 def test_planners_share_an_engine_per_scenario_only_inside_a_comparison():

@@ -130,10 +130,10 @@ class Oracle(Controller):
         actual = self.context.extras.get("actual_day")
         return actual(seed) if callable(actual) else self.context.profile
 
-    def planner(self, seed: int, *, charge: bool = False) -> Any:
+    def planner(self, seed: int, *, charge: bool = False, scarcity: bool = True) -> Any:
         from v2gctl.optimal.plan import DayPlanner, shared_planning
 
-        # The two planners of a day and every day share one engine and what is solved on it
+        # The planners of a day and every day share one engine and what is solved on it
         # (they meet many of the same hours); in a ``compare``, mpc's too.
         if self._planning is None:
             self._planning = shared_planning(self.context)
@@ -149,23 +149,35 @@ class Oracle(Controller):
             v_max=self.v_max,
             objective=self.objective,
             charge=charge,
+            scarcity=scarcity,
             sensitivities=shared.sensitivities,
             solved=shared.solved,
         )
 
     def _best_plan(self, seed: int) -> Any:
-        """The day's plan; with charging allowed, the better of with and without (the
-        charging plan first: the other's water level stops once it cannot win)."""
-        if not (self.charge and self.context.ev_constraints):
-            return self.planner(seed).plan()
-        charging = self.planner(seed, charge=True)
-        if not charging.may_charge():  # it would plan the same day again
-            return self.planner(seed).plan()
-        charged = charging.plan()
-        plan = self.planner(seed).plan(rival=charged)
-        hours = list(range(len(plan.means)))
-        key = (self.threshold, self.objective, hours)
-        return charged if charged.score(*key) <= plan.score(*key) else plan
+        """The day's plan: the best of its candidates, each planned against the best so far
+        (its water level stops once it cannot win; a tie keeps the earlier). With charging
+        allowed on an EV day, the charging plan first, then the plan without. An EV day
+        plans both by the SLP's capped rule, unpriced (``scarcity=False``: the plans as they
+        were, first, so on the same engine history), then at scarcity prices, kept where
+        better: the price is a heuristic, and alone it gave a lower Min on 5 of 60 five-hub
+        aggressive days under load noise (on 55 the same or a higher one)."""
+        ev = self.context.ev_constraints
+        candidates = []
+        for scarcity in (False, True) if ev else (True,):
+            if self.charge and ev:
+                charging = self.planner(seed, charge=True, scarcity=scarcity)
+                if charging.may_charge():  # else it would plan the same day again
+                    candidates.append(charging)
+            candidates.append(self.planner(seed, scarcity=scarcity))
+        best = None
+        for planner in candidates:
+            plan = planner.plan(rival=best)
+            hours = list(range(len(plan.means)))
+            key = (self.threshold, self.objective, hours)
+            if best is None or plan.score(*key) < best.score(*key):
+                best = plan
+        return best
 
     def reset(self, seed: int | None = None) -> None:
         """Plan the day (once per seed)."""

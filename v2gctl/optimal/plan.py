@@ -37,7 +37,6 @@ reference that no controller in this package beats, not a proven global optimum.
 from __future__ import annotations
 
 import copy
-import os
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -74,9 +73,6 @@ MAXIMISE = 2.0
 CHARGE_STEPS = 6
 #: Hour solutions a planner remembers before it starts again (each a few setpoints).
 SOLVED_ENTRIES = 50_000
-#: EV days: solve the hours to convergence with each hub's kWh at its scarcity price
-#: (:func:`scarcity_price`); False: the SLP's capped rule, unpriced.
-SCARCITY = os.environ.get("V2G_SCARCITY", "1") == "1"
 #: ``table``: fewest violation hours, then the highest hourly-mean minimum, then the least
 #: energy; ``hours``: fewest violation hours, then the least energy.
 OBJECTIVES = ("table", "hours")
@@ -298,7 +294,7 @@ class DayPlanner:
         protect_fixed: bool = False,
         sensitivities: SensitivityCache | None = None,
         solved: dict[tuple, np.ndarray] | None = None,
-        scarcity: bool = SCARCITY,
+        scarcity: bool = True,
     ) -> None:
         self.engine = engine
         self.scarcity = scarcity

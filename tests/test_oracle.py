@@ -279,3 +279,15 @@ def test_scarcity_prices_the_hubs_by_the_energy_they_have_left():
     assert np.all(scarcity_price(cfg, view, *rating, asking=1)[:3] == 1.0)
     full = scarcity_price(cfg, view, *rating, asking=30)
     assert full[0] / full[1] == pytest.approx((0.5 - 0.2) / (0.9 - 0.2))
+
+
+def test_the_ev_oracle_is_no_worse_than_its_capped_unpriced_plan(fresh_planner):
+    """The scarcity price is a heuristic: the oracle also plans an EV day by the capped rule
+    unpriced (the plan it made before the price) and keeps the better, so its day never
+    scores worse than that plan on the table's order (hours, Min, energy)."""
+    sim = DaySimulator(Scenario(hubs=("890",), profile="aggressive", seed=0))
+    oracle = sim.make_controller("oracle")
+    oracle.reset(0)
+    capped = fresh_planner(sim, scarcity=False).plan()
+    hours = list(range(len(capped.means)))
+    assert oracle.plan.score(0.95, "table", hours) <= capped.score(0.95, "table", hours)

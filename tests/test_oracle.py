@@ -177,8 +177,8 @@ def test_the_losing_plan_stops_short_and_the_oracle_keeps_the_same_plan(fresh_pl
 
 def test_ev_hours_converge_at_scarcity_prices_or_keep_the_capped_slp(monkeypatch, fresh_planner):
     """An EV day's hours are solved to convergence with the hubs priced by scarcity, or
-    (``scarcity=False``) by the capped SLP rule unpriced; a day without a fleet converges,
-    unpriced (every hub's kWh costs the same there)."""
+    (``scarcity=False``, or one hub) by the capped SLP rule unpriced; a day without a fleet
+    converges, unpriced (every hub's kWh costs the same there)."""
     from v2gctl.optimal import plan as plan_module
 
     seen = []
@@ -189,7 +189,7 @@ def test_ev_hours_converge_at_scarcity_prices_or_keep_the_capped_slp(monkeypatch
         return real(engine, limits, *a, **k)
 
     monkeypatch.setattr(plan_module, "solve_hour", spy)
-    ev_day = DaySimulator(Scenario(profile="mild", ev_constraints=True))
+    ev_day = DaySimulator(Scenario(hubs=("890", "844"), profile="mild", ev_constraints=True))
     for scarcity, rule in ((True, (True, True)), (False, (False, False))):
         seen.clear()
         fresh_planner(ev_day, scarcity=scarcity).plan()
@@ -198,6 +198,9 @@ def test_ev_hours_converge_at_scarcity_prices_or_keep_the_capped_slp(monkeypatch
     seen.clear()
     DaySimulator(Scenario(profile="mild", ev_constraints=False)).make_controller("oracle").reset()
     assert seen and set(seen) == {(True, False)}
+    seen.clear()  # one hub: no other hub to spend first, so no price
+    fresh_planner(DaySimulator(Scenario(profile="mild", ev_constraints=True))).plan()
+    assert seen and set(seen) == {(False, False)}
 
 
 def test_planners_share_an_engine_per_scenario_only_inside_a_comparison():
@@ -285,7 +288,7 @@ def test_the_ev_oracle_is_no_worse_than_its_capped_unpriced_plan(fresh_planner):
     """The scarcity price is a heuristic: the oracle also plans an EV day by the capped rule
     unpriced (the plan it made before the price) and keeps the better, so its day never
     scores worse than that plan on the table's order (hours, Min, energy)."""
-    sim = DaySimulator(Scenario(hubs=("890",), profile="aggressive", seed=0))
+    sim = DaySimulator(Scenario(hubs=("890", "844"), profile="aggressive", seed=0))
     oracle = sim.make_controller("oracle")
     oracle.reset(0)
     capped = fresh_planner(sim, scarcity=False).plan()

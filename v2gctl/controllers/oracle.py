@@ -158,13 +158,14 @@ class Oracle(Controller):
         """The day's plan: the best of its candidates, each planned against the best so far
         (its water level stops once it cannot win; a tie keeps the earlier). With charging
         allowed on an EV day, the charging plan first, then the plan without. An EV day
-        plans both by the SLP's capped rule, unpriced (``scarcity=False``: the plans as they
-        were, first, so on the same engine history), then at scarcity prices, kept where
-        better: the price is a heuristic, and alone it gave a lower Min on 5 of 60 five-hub
-        aggressive days under load noise (on 55 the same or a higher one)."""
+        with several hubs plans both by the SLP's capped rule, unpriced (``scarcity=False``:
+        the plans as they were, first, so on the same engine history), then at scarcity
+        prices, kept where better: the price is a heuristic, and alone it gave a lower Min
+        on 5 of 60 five-hub aggressive days under load noise (the same or a higher on 55)."""
         ev = self.context.ev_constraints
+        priced = ev and len(self.p_max) > 1  # one hub: nothing to price against (DayPlanner)
         candidates = []
-        for scarcity in (False, True) if ev else (True,):
+        for scarcity in (False, True) if priced else (not ev,):
             if self.charge and ev:
                 charging = self.planner(seed, charge=True, scarcity=scarcity)
                 if charging.may_charge():  # else it would plan the same day again

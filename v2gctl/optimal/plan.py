@@ -270,8 +270,9 @@ class DayPlanner:
         solved: the hour solutions found on ``engine`` (share one between planners on the
             same engine, as :meth:`solve` keys them by everything the SLP reads; a new one by
             default).
-        scarcity: EV days: solve the hours to convergence with each hub's kWh at its
-            :func:`scarcity_price` (else by the SLP's capped rule, unpriced).
+        scarcity: EV days with several hubs: solve the hours to convergence with each
+            hub's kWh at its :func:`scarcity_price` (else, and with one hub, by the SLP's
+            capped rule, unpriced).
     """
 
     def __init__(
@@ -297,7 +298,8 @@ class DayPlanner:
         scarcity: bool = True,
     ) -> None:
         self.engine = engine
-        self.scarcity = scarcity
+        # One hub has no other to spend first: its price would only scale its cost.
+        self.scarcity = scarcity and len(p_max) > 1
         self.p_max, self.q_max = np.asarray(p_max, float), np.asarray(q_max, float)
         self.make_supply = make_supply
         self.threshold, self.target, self.v_max = threshold, threshold + margin, v_max

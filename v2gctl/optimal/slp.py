@@ -23,7 +23,7 @@ import numpy as np
 
 from v2gctl.engine import FeederEngine
 from v2gctl.errors import SolveError
-from v2gctl.optimal.sensitivity import SensitivityCache, solve_at
+from v2gctl.optimal.sensitivity import SecantJacobian, SensitivityCache, solve_at
 
 #: Facets of the polygon that stands in for the apparent-power circle (inscribed for the
 #: limit, so the supply never has to scale a request down; circumscribed for the cost).
@@ -45,6 +45,8 @@ CAPPED_TOL = 2e-5
 FREE_Q_WEIGHT = 1e-3
 _ANGLES = np.linspace(0.0, 2.0 * np.pi, POLYGON, endpoint=False)
 INF = highspy.kHighsInf
+_MINUS_INF, _PLUS_INF = np.array([-INF]), np.array([INF])
+_NO_INDEX, _NO_VALUE = np.zeros(0, np.int32), np.zeros(0)
 
 
 @dataclass(frozen=True)
@@ -163,6 +165,9 @@ def solve_hour(
     if f == 0.0 and not x.any():
         return HourSolution(x, v, mean(v), f, c, 0, solves)
     cache = SensitivityCache() if sensitivities is None else sensitivities
+    # The capped rule (hours a fleet couples) measures every Jacobian: its day plans are
+    # main's to the bit, and carried Jacobians move a capped crawl's end point.
+    secant = SecantJacobian(cache, carry=converge)
     with HourLP(limits) as lp:
         f_best = f
         radius = float(np.max(hi - lo))
@@ -181,13 +186,15 @@ def solve_hour(
         it = 0
         for it in range(1, max_iterations + 1):  # noqa: B007 - reported
             misses = cache.misses
-            jac = cache.jacobian(engine, x, v, lo, hi)
+            jac = secant.at(engine, x, v, lo, hi)
             solves += len(x) * (cache.misses - misses)
             step_lo, step_hi = np.maximum(lo, x - radius), np.minimum(hi, x + radius)
             best = f_best if converge else None
             x_new = lp.step(jac, v, x, target, v_cap, step_lo, step_hi, slack, best)
             step = 0.0 if x_new is None else float(np.max(np.abs(x_new - x)))
             if x_new is None or step < min_step:
+                if secant.remeasure():
+                    continue  # a stop stands only on a measured Jacobian
                 break
             solves += 1
             v_new = _solve_or_none(engine, x_new)
@@ -201,11 +208,15 @@ def solve_hour(
                         x_new, v_new = x_soc, v_soc
                         step = float(np.max(np.abs(x_new - x)))
             if better(v_new, x_new):
+                x_old, v_old = x, v
                 x, v = x_new, v_new
                 f, c = violation(v, target, v_cap), limits.cost(x)
+                secant.moved(x - x_old, v - v_old, f)
                 f_best = min(f_best, f)
                 radius = max(radius, 2.0 * step)
                 continue
+            if secant.remeasure():
+                continue  # rejected on a carried Jacobian: measure here before shrinking
             radius = 0.3 * step
             if radius < min_step:
                 break
@@ -221,10 +232,9 @@ def _solve_or_none(engine: FeederEngine, x: np.ndarray) -> np.ndarray | None:
         return None
 
 
-def _polygon_rows(limits: HourLimits, n_cols: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The rows that depend on the limits only (dense, ``A r <= b``): the inscribed
-    apparent-power polygon and the cost epigraph ``a P + b Q <= c`` of each hub; and each
-    row's group (one polygon or one epigraph)."""
+def _polygon_rows(limits: HourLimits, n_cols: int) -> tuple[np.ndarray, np.ndarray]:
+    """The rows that depend on the limits only (dense, ``A r <= b``): per hub, the inscribed
+    apparent-power polygon, then the cost epigraph ``a P + b Q <= c``."""
     n, m = limits.n, 2 * limits.n
     cos, sin = np.cos(_ANGLES), np.sin(_ANGLES)
     if limits.apparent:
@@ -232,18 +242,20 @@ def _polygon_rows(limits: HourLimits, n_cols: int) -> tuple[np.ndarray, np.ndarr
     else:
         e, w = 1.0 / limits.eta, FREE_Q_WEIGHT
         pairs = np.array([(e, w), (e, -w), (-e, w), (-e, -w)])
-    blocks, rhs = [], []
-    for h in range(n):
-        if limits.s_cap is not None:
-            r = np.zeros((POLYGON, n_cols))
-            r[:, h], r[:, n + h] = cos, sin
-            blocks.append(r)
-            rhs.append(np.full(POLYGON, limits.s_cap[h] * np.cos(np.pi / POLYGON)))
-        r = np.zeros((len(pairs), n_cols))
-        r[:, h], r[:, n + h], r[:, m + 1 + h] = pairs[:, 0], pairs[:, 1], -1.0
-        blocks.append(r)
-        rhs.append(np.zeros(len(pairs)))
-    return np.vstack(blocks), np.concatenate(rhs)
+    hubs, k = np.arange(n), len(pairs)
+    polygon = 0 if limits.s_cap is None else POLYGON
+    per_hub = polygon + k
+    a, b = np.zeros((n * per_hub, n_cols)), np.zeros(n * per_hub)
+    if polygon:
+        rows = (hubs[:, None] * per_hub + np.arange(POLYGON)).ravel()
+        hub = np.repeat(hubs, POLYGON)
+        a[rows, hub], a[rows, n + hub] = np.tile(cos, n), np.tile(sin, n)
+        b[rows] = np.repeat(limits.s_cap * np.cos(np.pi / POLYGON), POLYGON)
+    rows = (hubs[:, None] * per_hub + polygon + np.arange(k)).ravel()
+    hub = np.repeat(hubs, k)
+    a[rows, hub], a[rows, n + hub] = np.tile(pairs[:, 0], n), np.tile(pairs[:, 1], n)
+    a[rows, m + 1 + hub] = -1.0
+    return a, b
 
 
 def _csr(a: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
@@ -310,6 +322,11 @@ class HourLP:
         self.excess: dict[int, int] = {}  # node -> its o column
         #: Nodes whose cap row some iterate needed (they start in the next iterates' model).
         self.watched: set[int] = set()
+        #: Which stage's costs the model holds (None: none yet); see :meth:`_costs`.
+        self._costs_of: bool | None = None
+        self._column_of: np.ndarray | None = None
+        self._setpoint_cols = np.arange(m, dtype=np.int32)
+        self._cap_index = np.array([self.cap_row], np.int32)
         self.highs = h
 
     def __enter__(self) -> HourLP:
@@ -320,24 +337,42 @@ class HourLP:
         _IDLE_SOLVERS.append(self.highs)
         del self.highs
 
-    def _excess_columns(self, near: np.ndarray) -> np.ndarray:
-        h = self.highs
-        for i in near.tolist():
-            if i not in self.excess:
+    def _excess_columns(self, nodes: np.ndarray) -> np.ndarray:
+        """The ``o`` columns of ``nodes``, added for the nodes that have none yet."""
+        cols = self._column_of[nodes]
+        new = nodes[cols < 0]
+        if len(new):
+            h = self.highs
+            for i in new.tolist():
                 col = self.m + 1 + self.n + len(self.excess)
-                h.addCol(0.0, 0.0, INF, 0, np.zeros(0, np.int32), np.zeros(0))
+                # The cost stage 1 gives every o (stage 2 none): set at once, not per run.
+                h.addCol(1.0 if self._costs_of else 0.0, 0.0, INF, 0, _NO_INDEX, _NO_VALUE)
                 h.changeCoeff(self.cap_row, col, 1.0)
                 self.excess[i] = col
-        return np.array([self.excess[i] for i in near.tolist()], dtype=int)
+                self._column_of[i] = col
+            cols = self._column_of[nodes]
+        return cols
 
-    def _linearisation(self, lin: np.ndarray, rhs: np.ndarray, *, replace: bool) -> None:
-        """Add linearisation rows (``replace``: instead of the last iterate's)."""
+    def _linearisation(
+        self, dense: np.ndarray, index: np.ndarray, rhs: np.ndarray, *, replace: bool
+    ) -> None:
+        """Add linearisation rows (``replace``: instead of the last iterate's): row ``r``
+        has ``dense[r]`` in columns ``index[r]`` (ascending; its zeros are left out)."""
         h = self.highs
-        old = [k for k, kind in enumerate(self.rows) if kind == -2]
-        if replace and old:
+        if replace and -2 in self.rows:
+            old = [k for k, kind in enumerate(self.rows) if kind == -2]
             h.deleteRows(len(old), np.array(old, dtype=np.int32))
             self.rows = [kind for kind in self.rows if kind != -2]
-        h.addRows(len(rhs), np.full(len(rhs), -INF), rhs, *_csr(lin))
+        kept = dense != 0.0
+        if kept.all():  # the usual case: every node feels every hub
+            width = dense.shape[1]
+            starts = np.arange(0, dense.size, width, dtype=np.int32)
+            values, columns = dense.ravel(), index.ravel()
+        else:
+            starts = np.zeros(len(rhs), dtype=np.int32)
+            np.cumsum(np.count_nonzero(kept, axis=1)[:-1], out=starts[1:])
+            values, columns = dense[kept], index[kept]
+        h.addRows(len(rhs), np.full(len(rhs), -INF), rhs, len(values), starts, columns, values)
         self.rows += [-2] * len(rhs)
 
     def _cap_rows(self, nodes: np.ndarray, *, replace: bool, mean_row: bool = False) -> None:
@@ -346,17 +381,21 @@ class HourLP:
         jac, v, x, target, v_cap = self._model
         m = self.m
         cols = self._excess_columns(nodes)
-        n_cols = m + 1 + self.n + len(self.excess)
         first = 1 if mean_row else 0
-        lin = np.zeros((first + len(nodes), n_cols))
-        lin[first:, :m] = jac[nodes]
-        lin[np.arange(first, first + len(nodes)), cols] = -1.0
-        rhs = v_cap[nodes] - v[nodes] + jac[nodes] @ x
+        # Each row: its m setpoint coefficients, then its one -1 (the mean's s, a node's o).
+        dense = np.empty((first + len(nodes), m + 1))
+        index = np.empty(dense.shape, dtype=np.int32)
+        index[:, :m] = self._setpoint_cols
+        jac_nodes = jac[nodes]
+        dense[first:, :m] = jac_nodes
+        dense[:, m] = -1.0
+        index[first:, m] = cols
+        rhs = v_cap[nodes] - v[nodes] + jac_nodes @ x
         if mean_row:
-            grad = jac.mean(axis=0)
-            lin[0, :m], lin[0, m] = -grad, -1.0
-            rhs = np.concatenate([[v.mean() - target - grad @ x], rhs])
-        self._linearisation(lin, rhs, replace=replace)
+            grad = jac.sum(axis=0) / len(jac)  # jac.mean(axis=0) to the bit, cheaper
+            dense[0, :m], index[0, m] = -grad, m
+            rhs = np.concatenate([[mean(v) - target - grad @ x], rhs])
+        self._linearisation(dense, index, rhs, replace=replace)
         self.watched.update(nodes.tolist())
         self.in_block[nodes] = True
         pending = self.near[~self.in_block[self.near]]
@@ -389,16 +428,9 @@ class HourLP:
     def _stage(self, first: bool) -> np.ndarray | None:
         """Stage 1 (minimise ``s + sum(o)``) or 2 (minimise ``sum(c)``): the optimum over
         every row (the left-out rows it violates added until it violates none)."""
-        h, m, n = self.highs, self.m, self.n
+        h = self.highs
+        self._costs(first)
         while True:
-            n_cols = m + 1 + n + len(self.excess)
-            cost = np.zeros(n_cols)
-            if first:
-                cost[m] = 1.0
-                cost[m + 1 + n :] = 1.0
-            else:
-                cost[m + 1 : m + 1 + n] = self.price
-            h.changeColsCost(n_cols, np.arange(n_cols, dtype=np.int32), cost)
             # Cold: after rows are deleted and added, HiGHS's hot start reported a stale
             # point optimal (tests/test_oracle_solver.py found one at 1.5e-5 pu above the
             # optimum); the model itself is still built once and updated.
@@ -409,6 +441,23 @@ class HourLP:
             sol = np.array(h.getSolution().col_value)
             if not self._add_broken(sol):
                 return sol
+
+    def _costs(self, first: bool) -> None:
+        """Give the model stage 1's costs (``s + sum(o)``) or stage 2's (``sum(c)``), where it
+        holds the other's (an ``o`` added later gets its stage's cost as it is added)."""
+        if self._costs_of is first:
+            return
+        m, n = self.m, self.n
+        n_cols = m + 1 + n + len(self.excess)
+        cost = np.zeros(n_cols)
+        if first:
+            cost[m] = 1.0
+            cost[m + 1 + n :] = 1.0
+        else:
+            cost[m + 1 : m + 1 + n] = self.price
+        h = self.highs
+        h.changeColsCost(n_cols, np.arange(n_cols, dtype=np.int32), cost)
+        self._costs_of = first
 
     def step(
         self,
@@ -433,12 +482,13 @@ class HourLP:
         reach = v + np.abs(jac) @ np.maximum(hi - x, x - lo)
         self.near = np.flatnonzero(reach > v_cap)
         self._model = (jac, v, x, target, v_cap)
+        if self._column_of is None:  # each node's o column (-1: none yet)
+            self._column_of = np.full(len(v), -1, dtype=np.int32)
         self.in_block = np.zeros(len(v), dtype=bool)
         watched = np.array([i for i in self.near.tolist() if i in self.watched], dtype=int)
         self._cap_rows(watched, replace=True, mean_row=True)
-        h.changeColsBounds(m, np.arange(m, dtype=np.int32), lo, hi)
-        free = np.array([-INF]), np.array([INF])
-        h.changeRowsBounds(1, np.array([self.cap_row], np.int32), *free)
+        h.changeColsBounds(m, self._setpoint_cols, lo, hi)
+        h.changeRowsBounds(1, self._cap_index, _MINUS_INF, _PLUS_INF)
         sol = self._stage(first=True)
         if sol is None:
             return None
@@ -446,6 +496,6 @@ class HourLP:
         f1 = float(sol[m] + sol[m + 1 + self.n :].sum())
         if equal_to is not None and f1 > equal_to - 2.0 * EQUAL_TOL:
             f1 = max(f1, equal_to)
-        h.changeRowsBounds(1, np.array([self.cap_row], np.int32), free[0], np.array([f1 + slack]))
+        h.changeRowsBounds(1, self._cap_index, _MINUS_INF, np.array([f1 + slack]))
         sol2 = self._stage(first=False)
         return np.clip((sol if sol2 is None else sol2)[:m], lo, hi)

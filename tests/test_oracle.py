@@ -175,21 +175,36 @@ def test_the_losing_plan_stops_short_and_the_oracle_keeps_the_same_plan(fresh_pl
     assert short.simulations < full.simulations
 
 
-def test_hours_a_fleet_couples_keep_the_capped_slp(monkeypatch):
-    """The planner solves an EV day's hours by the capped SLP rule (``converge=False``: the
-    converged least-energy hour made the greedy day plan worse) and a day without a fleet
-    to convergence."""
+def test_ev_hours_converge_at_scarcity_prices_or_keep_the_capped_slp(monkeypatch, fresh_planner):
+    """An EV day's hours are solved to convergence with the hubs priced by scarcity
+    (``scarcity=True``), or by the capped SLP rule unpriced (the default, and always with one
+    hub); a day without a fleet converges, unpriced (every hub's kWh costs the same there)."""
     from v2gctl.optimal import plan as plan_module
 
     seen = []
     real = plan_module.solve_hour
-    monkeypatch.setattr(
-        plan_module, "solve_hour", lambda *a, **k: seen.append(k["converge"]) or real(*a, **k)
-    )
-    for ev in (True, False):
+
+    def spy(engine, limits, *a, **k):
+        seen.append((k["converge"], limits.price is not None))
+        return real(engine, limits, *a, **k)
+
+    monkeypatch.setattr(plan_module, "solve_hour", spy)
+    ev_day = DaySimulator(Scenario(hubs=("890", "844"), profile="mild", ev_constraints=True))
+    for scarcity, rule in ((True, (True, True)), (False, (False, False))):
         seen.clear()
-        DaySimulator(Scenario(profile="mild", ev_constraints=ev)).make_controller("oracle").reset()
-        assert seen and set(seen) == {not ev}
+        fresh_planner(ev_day, scarcity=scarcity).plan()
+        assert rule in seen and {c for c, _ in seen} == {rule[0]}
+        assert scarcity or not any(priced for _, priced in seen)
+    seen.clear()
+    DaySimulator(Scenario(profile="mild", ev_constraints=False)).make_controller("oracle").reset()
+    assert seen and set(seen) == {(True, False)}
+    seen.clear()  # the default: capped, unpriced
+    fresh_planner(ev_day).plan()
+    assert seen and set(seen) == {(False, False)}
+    seen.clear()  # one hub: no other hub to spend first, so no price
+    one_hub = DaySimulator(Scenario(profile="mild", ev_constraints=True))
+    fresh_planner(one_hub, scarcity=True).plan()
+    assert seen and set(seen) == {(False, False)}
 
 
 def test_planners_share_an_engine_per_scenario_only_inside_a_comparison():
@@ -232,3 +247,68 @@ def test_the_no_ev_oracle_reuses_the_hours_mpc_solved(monkeypatch):
     assert len(calls) - shared >= 10  # of 34 here: the 14 hours it fixes
     for key in ("violation_hours", "mean", "min", "max"):
         assert round(after_mpc[key], 4) == round(alone[key], 4)
+
+
+def test_a_priced_hour_spends_the_cheaper_hub_first(engine):
+    """Stage 2 weighs each hub's kWh by its price (EV days): the same least violation, and
+    the expensive hub gives no more than the same hour unpriced, the cheap one no less."""
+    engine.set_load_multiplier(1.6)
+    cap = np.maximum(1.05, solve_at(engine, np.zeros(4)))
+    ev = {"s_cap": np.full(2, 700.0), "eta": 0.96, "apparent": True}
+    lim = HourLimits(np.zeros(2), np.full(2, 500.0), np.full(2, 400.0), **ev)
+    plain = solve_hour(engine, lim, 0.9503, cap)
+    battery = lambda sol: np.hypot(sol.x[:2], sol.x[2:])  # noqa: E731
+    for expensive in (0, 1):
+        price = np.ones(2)
+        price[expensive] = 20.0
+        priced = HourLimits(lim.p_lo, lim.p_hi, lim.q_max, **ev, price=price)
+        sol = solve_hour(engine, priced, 0.9503, cap)
+        assert sol.violation <= plain.violation + 1e-6
+        assert battery(sol)[expensive] <= battery(plain)[expensive] + 1e-3
+        assert battery(sol)[1 - expensive] >= battery(plain)[1 - expensive] - 1e-3
+        assert sol.cost == pytest.approx(price @ battery(sol) / 0.96)
+
+
+def test_scarcity_prices_the_hubs_by_the_energy_they_have_left():
+    """A hub whose EVs could serve every asking hour at full rating costs 1; the less energy
+    a hub holds against what is asked, the more its kWh cost; no hour asking, no price."""
+    from types import SimpleNamespace
+
+    from v2gctl.fleet.config import FleetConfig
+    from v2gctl.optimal.plan import MAX_PRICE, scarcity_price
+
+    cfg = FleetConfig()
+    view = SimpleNamespace(mean_soc=np.array([0.9, 0.5, 0.3, 0.2, 0.1]))
+    rating = np.full(5, 500.0), np.full(5, 400.0)
+    price = scarcity_price(cfg, view, *rating, asking=8)
+    assert np.all(np.diff(price) >= 0) and price[1] > price[0]
+    assert price[-1] == MAX_PRICE  # nothing left above soc_min
+    assert np.all(scarcity_price(cfg, view, *rating, asking=1)[:3] == 1.0)
+    full = scarcity_price(cfg, view, *rating, asking=30)
+    assert full[0] / full[1] == pytest.approx((0.5 - 0.2) / (0.9 - 0.2))
+
+
+def test_the_scarcity_oracle_is_no_worse_than_its_capped_unpriced_plan(fresh_planner):
+    """The scarcity price is a heuristic: with ``scarcity=yes`` the oracle also plans an EV
+    day by the capped rule unpriced (its default plan) and keeps the better, so its day
+    never scores worse than that plan on the table's order (hours, Min, energy); here it
+    scores better."""
+    sim = DaySimulator(Scenario(hubs=("890", "844"), profile="aggressive", seed=0))
+    priced = sim.make_controller("oracle", {"scarcity": "yes"})
+    priced.reset(0)
+    capped = fresh_planner(sim).plan()
+    hours = list(range(len(capped.means)))
+    key = (0.95, "table", hours)
+    assert priced.plan.score(*key) <= capped.score(*key)
+    default = sim.make_controller("oracle")
+    default.reset(0)
+    assert priced.plan.score(*key) < default.plan.score(*key)
+
+
+@pytest.mark.parametrize("controller", ["oracle", "mpc"])
+def test_the_scarcity_option_is_yes_or_no(controller):
+    sim = DaySimulator(Scenario(hubs=("890", "844"), profile="mild"))
+    with pytest.raises(ConfigError, match="scarcity='maybe' is not valid; valid: yes, no"):
+        sim.make_controller(controller, {"scarcity": "maybe"})
+    assert sim.make_controller(controller, {"scarcity": "yes"}).scarcity
+    assert not sim.make_controller(controller).scarcity

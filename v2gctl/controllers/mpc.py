@@ -54,6 +54,9 @@ class MPC(Controller):
         objective: ``hours`` (default; see the module docstring).
         hour_kwh: the battery kWh one violation hour is worth (>= 0); unset: any number.
         charge: ``yes`` (default) or ``no``: whether the plan may charge the EVs.
+        scarcity: ``no`` (default) or ``yes``: on EV days with several hubs, each hub's kWh
+            priced by its scarcity (the oracle's option; on 30 five-hub aggressive
+            fleet-aware days one hour fewer on one, worse on none, 2-5 % more kWh on most).
         threshold, margin, v_max: as the oracle's (0.95, 3e-4, 1.05 pu).
     """
 
@@ -61,6 +64,7 @@ class MPC(Controller):
         "objective",
         "hour_kwh",
         "charge",
+        "scarcity",
         "threshold",
         "margin",
         "v_max",
@@ -84,6 +88,7 @@ class MPC(Controller):
                 "hour_kwh", options["hour_kwh"], 0.0, MAX_HOUR_KWH, owner="mpc"
             )
         self.charge = parse_switch("mpc", "charge", options.get("charge", "yes"))
+        self.scarcity = parse_switch("mpc", "scarcity", options.get("scarcity", "no"))
         self.threshold, self.margin, self.v_max = parse_band("mpc", options)
         self.p_max = np.array([h.p_max_kw for h in context.hubs], dtype=float)
         self.q_max = np.array([h.q_max_kvar for h in context.hubs], dtype=float)
@@ -163,6 +168,7 @@ class MPC(Controller):
                 v_max=self.v_max,
                 objective="hours",
                 charge=self.charge,
+                scarcity=self.scarcity,
                 hour_kwh=self.hour_kwh,
                 first_hour_only=True,
                 level_steps=LEVEL_STEPS,

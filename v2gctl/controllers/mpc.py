@@ -56,7 +56,7 @@ class MPC(Controller):
         charge: ``yes`` (default) or ``no``: whether the plan may charge the EVs.
         scarcity: ``no`` (default) or ``yes``: on EV days with several hubs, each hub's kWh
             priced by its scarcity (the oracle's option; on 30 five-hub aggressive
-            fleet-aware days one hour fewer on one, worse on none, 2-5 % more kWh on most).
+            fleet-aware days one hour fewer on one, worse on none, 0-6 % more kWh on most).
         threshold, margin, v_max: as the oracle's (0.95, 3e-4, 1.05 pu).
     """
 

@@ -106,8 +106,8 @@ class RatedSupply:
         return {"rho": np.ones((len(self._p_kw), len(self._met)))}
 
     def deferred_columns(self) -> Callable[[], dict[str, np.ndarray]]:
-        shape = (len(self._p_kw), len(self._met))
-        return lambda: {"rho": np.ones(shape)}
+        columns = self.hourly_columns()  # one small array: nothing worth deferring
+        return lambda: columns
 
     def summary(self) -> dict[str, float]:
         energy = np.array(self._p_kw) if self._p_kw else np.zeros(1)

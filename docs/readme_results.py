@@ -10,7 +10,6 @@ fleet-aware rows over 20 seeds: those are read from docs/fleet-aware.md's genera
 
 from __future__ import annotations
 
-import importlib.util
 import re
 import sys
 import textwrap
@@ -234,11 +233,7 @@ def policies_table() -> list[str]:
 def _sibling(name: str):
     """``docs/<name>.py``, a script beside this one whose rows a part reads (one module per
     process, so the days it remembers serve both docs)."""
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(name, Path(__file__).with_name(f"{name}.py"))
-        sys.modules[name] = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(sys.modules[name])
-    return sys.modules[name]
+    return doc_parts.script_module(Path(__file__).with_name(f"{name}.py"))
 
 
 def _seeds(hours: list[int]) -> str:

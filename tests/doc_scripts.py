@@ -3,17 +3,13 @@ modules)."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
+
+from v2gctl.doc_parts import script_module
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 
 
 def load_doc_script(name: str):
-    """``docs/<name>.py`` as a module, registered in ``sys.modules`` (its dataclasses need it)."""
-    spec = importlib.util.spec_from_file_location(name, DOCS / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
+    """``docs/<name>.py`` as a module (:func:`v2gctl.doc_parts.script_module`)."""
+    return script_module(DOCS / f"{name}.py")

@@ -5,10 +5,26 @@ script shares (``--output``, ``--print``, ``--check``)."""
 from __future__ import annotations
 
 import argparse
+import importlib.util
+import sys
 from collections.abc import Callable, Mapping
 from pathlib import Path
+from types import ModuleType
 
 from v2gctl.outputs import atomic_write_text
+
+
+def script_module(path: Path) -> ModuleType:
+    """The generator script at ``path`` (they are scripts, not package modules) as a module,
+    once per process: registered in ``sys.modules`` under its stem, since its dataclasses
+    need it, and so that a script that reads another's rows shares the days it remembers."""
+    name = path.stem
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, path)
+        assert spec is not None and spec.loader is not None, path
+        sys.modules[name] = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(sys.modules[name])
+    return sys.modules[name]
 
 
 def markers(script: str, part: str = "") -> tuple[str, str]:

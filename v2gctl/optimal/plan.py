@@ -339,14 +339,17 @@ class DayPlanner:
             for lam, part in zip(profile.load_multiplier, profile.participation, strict=True)
         ]
 
+    def _easy(self, hour: int, idle_mean: float | None = None) -> bool:
+        """Whether ``hour`` (its idle mean, if known) is fixed with the hubs idle, by
+        :data:`FIXED_SLACK` above the threshold; the other hours ask the hubs for energy."""
+        if idle_mean is None:
+            idle_mean = mean(self.idle_voltages(hour))
+        return idle_mean >= self.threshold + FIXED_SLACK
+
     def _asking_after(self, hour: int) -> int:
-        """The active hours after ``hour`` whose idle mean is short of the threshold: the
-        hours that will ask the hubs for energy (:func:`scarcity_price`)."""
-        return sum(
-            1
-            for h in self.active
-            if h > hour and mean(self.idle_voltages(h)) < self.threshold + FIXED_SLACK
-        )
+        """The active hours after ``hour`` that will ask the hubs for energy (not
+        :meth:`_easy`; :func:`scarcity_price`)."""
+        return sum(1 for h in self.active if h > hour and not self._easy(h))
 
     def idle_voltages(self, hour: int) -> np.ndarray:
         lam = float(self.profile.load_multiplier[hour])
@@ -569,7 +572,7 @@ class DayPlanner:
     def _plan_coupled(self) -> DayPlan:
         """Energy over the day: greedy fixed hours, then a water level (module docstring)."""
         idle_mean = {h: mean(self.idle_voltages(h)) for h in self.active}
-        easy = [h for h in self.active if idle_mean[h] >= self.threshold + FIXED_SLACK]
+        easy = [h for h in self.active if self._easy(h, idle_mean[h])]
         hard = sorted((h for h in self.active if h not in easy), key=lambda h: (-idle_mean[h], h))
         fixed: list[int] = []
         plan = self.simulate(dict.fromkeys(easy, self.target))
